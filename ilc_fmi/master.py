@@ -133,6 +133,18 @@ def _check(instance, status, function):
         raise _CallFailed(instance, FMICallException(function=function, status=status))
 
 
+# The plant's outputs are checked for non-finite values in blocks of steps (the check costs as much as an
+# FMI call); a plant that reports a non-finite value is stopped within this many steps, at the first one.
+FINITE_CHECK_EVERY = 32
+
+
+def _check_finite(trial, time, plant_rec, start, stop):
+    block = plant_rec[start:stop]
+    if not np.isfinite(block).all():
+        first = start + int(np.argmax(~np.isfinite(block).all(axis=1)))
+        raise TrialFailed(trial, time[first], "the plant's outputs are not finite")
+
+
 class Master:
     """Runs trials of a loaded scenario; instantiates each FMU once and resets it between trials."""
 
@@ -171,7 +183,7 @@ class Master:
         for port, row in zip(self._outputs, rows):
             port.read(row)
         for port, source, positions in self._inputs:
-            np.take(rows[source], positions, out=port.view)
+            port.view[:] = rows[source][positions]  # fancy indexing: a quarter of np.take(out=)'s cost here
             port.set()
 
     def _start(self, trial, controller_parameters, rows, plant_parameters=None):
@@ -207,16 +219,18 @@ class Master:
             self._start(trial, controller_parameters, (plant_rec[0], ctrl_rec[0]), plant_parameters)
             points = time.tolist()
             report_every = max(1, n // 50)
+            plant_step, controller_step, exchange = self.plant.do_step, self.controller.do_step, self._exchange
             for step in range(n - 1):
-                if not np.isfinite(plant_rec[step]).all():
-                    raise TrialFailed(trial, time[step], "the plant's outputs are not finite")
+                if (step + 1) % FINITE_CHECK_EVERY == 0:  # rows step - 31 .. step
+                    _check_finite(trial, time, plant_rec, step + 1 - FINITE_CHECK_EVERY, step + 1)
                 t, h = points[step], points[step + 1] - points[step]
-                self.plant.do_step(t, h)
-                self.controller.do_step(t, h)
-                self._exchange((plant_rec[step + 1], ctrl_rec[step]))
+                plant_step(t, h)
+                controller_step(t, h)
+                exchange((plant_rec[step + 1], ctrl_rec[step]))
                 if progress is not None and step % report_every == 0:
                     progress(step / (n - 1))
             step = n - 1
+            _check_finite(trial, time, plant_rec, step - step % FINITE_CHECK_EVERY, n)  # the rows since the last
             for inst in (self.plant, self.controller):
                 inst.call("terminate")
             self._outputs[1].read(ctrl_rec[step])
