@@ -45,6 +45,7 @@ typedef struct {
     int log_error, log_info;
 } Instance;
 
+#if FMU_STATE_SUPPORTED
 #define SNAPSHOT_MAGIC 0x32494d46u /* "FMI2" */
 
 /* An FMU state: the model data and the mode it was taken in, tagged so that a foreign buffer is refused. */
@@ -56,6 +57,7 @@ typedef struct {
     Mode mode;
     ModelData m;
 } Snapshot;
+#endif
 
 static const char *mode_name(Mode mode) {
     switch (mode) {
@@ -176,7 +178,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 
 static void instantiate_error(fmi2CallbackLogger logger, fmi2ComponentEnvironment environment, const char *name,
                               const char *reason) {
-    char text[MODEL_MESSAGE_SIZE];
+    char text[MODEL_MESSAGE_SIZE + 64];
     if (!logger) return;
     snprintf(text, sizeof(text), "fmi2Instantiate: %s", reason);
     send(logger, environment, name, fmi2Error, "logStatusError", text);
@@ -189,8 +191,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmi2ComponentEnvironment environment = functions ? functions->componentEnvironment : NULL;
     const char *name = instanceName ? instanceName : "";
     Instance *s;
-    (void)fmuResourceLocation; /* no resources */
-    (void)visible;             /* no user interface */
+    char msg[MODEL_MESSAGE_SIZE];
+    (void)visible; /* no user interface */
 
     if (!functions) return NULL; /* FMI 2.0 requires the callbacks; without them not even a message is possible */
     if (!instanceName || !*instanceName) {
@@ -199,6 +201,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
         instantiate_error(logger, environment, name, "unknown FMU type");
+        return NULL;
+    }
+    if (fmuType == fmi2ModelExchange && !MODEL_EXCHANGE_SUPPORTED) {
+        instantiate_error(logger, environment, name, "Model Exchange is not supported: the FMU is Co-Simulation only");
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
@@ -219,6 +225,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->log_error = 1;
     s->log_info = loggingOn != fmi2False;
     s->mode = MODE_INSTANTIATED;
+    if (model_instantiate(&s->m, fmuResourceLocation, msg) != MODEL_OK) {
+        instantiate_error(logger, environment, name, msg);
+        model_free(&s->m);
+        free(s->name);
+        free(s);
+        return NULL;
+    }
     model_set_start_values(&s->m);
     log_info(s, "instantiated for %s", fmuType == fmi2ModelExchange ? "Model Exchange" : "Co-Simulation");
     return s;
@@ -227,6 +240,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     Instance *s = (Instance *)c;
     if (!s) return;
+    model_free(&s->m);
     free(s->name);
     free(s);
 }
@@ -249,7 +263,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     Instance *s = (Instance *)c;
     if (!allowed(s, "fmi2EnterInitializationMode", MODE_INSTANTIATED)) return fmi2Error;
-    model_apply_initial_state(&s->m);
+    model_enter_initialization(&s->m);
     s->mode = MODE_INITIALIZATION;
     return fmi2OK;
 }
@@ -258,8 +272,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Instance *s = (Instance *)c;
     char msg[MODEL_MESSAGE_SIZE];
     if (!allowed(s, "fmi2ExitInitializationMode", MODE_INITIALIZATION)) return fmi2Error;
-    if (model_check_parameters(&s->m, msg) != MODEL_OK) return fail(s, "fmi2ExitInitializationMode", "%s", msg);
-    model_apply_initial_state(&s->m);
+    if (model_exit_initialization(&s->m, msg) != MODEL_OK) return fail(s, "fmi2ExitInitializationMode", "%s", msg);
     s->mode = s->type == fmi2ModelExchange ? MODE_EVENT : MODE_STEP_COMPLETE;
     log_info(s, "initialized at t = %g s", s->m.time);
     return fmi2OK;
@@ -267,8 +280,10 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     Instance *s = (Instance *)c;
+    char msg[MODEL_MESSAGE_SIZE];
     /* FMI 2.0 allows it after fmi2Discard, not after fmi2Error (then fmi2Reset or fmi2FreeInstance). */
     if (!allowed(s, "fmi2Terminate", RUNNING | MODE_STEP_FAILED)) return fmi2Error;
+    if (model_terminate(&s->m, msg) != MODEL_OK) return fail(s, "fmi2Terminate", "%s", msg);
     s->mode = MODE_TERMINATED;
     return fmi2OK;
 }
@@ -314,10 +329,10 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     Instance *s = (Instance *)c;
+    char msg[MODEL_MESSAGE_SIZE];
     if (!allowed(s, "fmi2GetString", READABLE)) return fmi2Error;
     CHECK_ARRAYS("fmi2GetString", vr, value)
-    if (nvr > 0) return fail(s, "fmi2GetString", "value reference %u is not a String variable", vr[0]);
-    return fmi2OK;
+    return model_result(s, "fmi2GetString", model_get_string(&s->m, vr, nvr, value, msg), msg);
 }
 
 #define SETTABLE (MODE_INSTANTIATED | MODE_INITIALIZATION | RUNNING)
@@ -351,13 +366,19 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     Instance *s = (Instance *)c;
+    char msg[MODEL_MESSAGE_SIZE];
+    size_t i;
     if (!allowed(s, "fmi2SetString", SETTABLE & ~MODE_CONTINUOUS_TIME)) return fmi2Error;
     CHECK_ARRAYS("fmi2SetString", vr, value)
-    if (nvr > 0) return fail(s, "fmi2SetString", "value reference %u is not a String variable", vr[0]);
-    return fmi2OK;
+    for (i = 0; i < nvr; i++) {
+        if (!value[i]) return fail(s, "fmi2SetString", "value %u is NULL", (unsigned int)i);
+    }
+    return model_result(s, "fmi2SetString",
+                        model_set_string(&s->m, vr, nvr, value, (s->mode & BEFORE_STARTED) != 0, msg), msg);
 }
 
 /* ----------------------------------------------------------------- FMU states */
+#if FMU_STATE_SUPPORTED
 
 static int valid_snapshot(Instance *s, const char *function, const Snapshot *snapshot) {
     if (snapshot->magic != SNAPSHOT_MAGIC || snapshot->size != sizeof(Snapshot) ||
@@ -490,6 +511,51 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return fmi2OK;
 }
 
+#else
+/* canGetAndSetFMUstate="false": the model data own memory that a copy cannot hold. */
+static fmi2Status no_fmu_state(Instance *s, const char *function) {
+    if (!allowed(s, function, ANY_MODE)) return fmi2Error;
+    return fail(s, function, "FMU states are not supported by this FMU (canGetAndSetFMUstate=false)");
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    (void)FMUstate;
+    return no_fmu_state((Instance *)c, "fmi2GetFMUstate");
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    (void)FMUstate;
+    return no_fmu_state((Instance *)c, "fmi2SetFMUstate");
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    (void)FMUstate;
+    return no_fmu_state((Instance *)c, "fmi2FreeFMUstate");
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    (void)FMUstate;
+    (void)size;
+    return no_fmu_state((Instance *)c, "fmi2SerializedFMUstateSize");
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                 size_t size) {
+    (void)FMUstate;
+    (void)serializedState;
+    (void)size;
+    return no_fmu_state((Instance *)c, "fmi2SerializeFMUstate");
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    (void)serializedState;
+    (void)size;
+    (void)FMUstate;
+    return no_fmu_state((Instance *)c, "fmi2DeSerializeFMUstate");
+}
+#endif
+
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
@@ -505,6 +571,33 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 }
 
 /* ----------------------------------------------------------------- Model Exchange */
+
+#if !MODEL_EXCHANGE_SUPPORTED
+/* A Co-Simulation-only model has no continuous states. fmi2Instantiate refuses Model Exchange, so every
+   function below stops at its instance type check and never reaches these. */
+#define N_STATES 0
+static void model_get_states(const ModelData *m, double x[]) {
+    (void)m;
+    (void)x;
+}
+
+static ModelStatus no_states(char *msg) {
+    snprintf(msg, MODEL_MESSAGE_SIZE, "the model has no continuous states");
+    return MODEL_ERROR;
+}
+
+static ModelStatus model_set_states(ModelData *m, const double x[], char *msg) {
+    (void)m;
+    (void)x;
+    return no_states(msg);
+}
+
+static ModelStatus model_derivatives(ModelData *m, double dx[], char *msg) {
+    (void)m;
+    (void)dx;
+    return no_states(msg);
+}
+#endif
 
 fmi2Status fmi2EnterEventMode(fmi2Component c) {
     Instance *s = (Instance *)c;

@@ -169,7 +169,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
 
 static void instantiate_error(fmi3LogMessageCallback logger, fmi3InstanceEnvironment environment,
                               const char *function, const char *reason) {
-    char text[MODEL_MESSAGE_SIZE];
+    char text[MODEL_MESSAGE_SIZE + 64];
     if (!logger) return;
     snprintf(text, sizeof(text), "%s: %s", function, reason);
     logger(environment, fmi3Error, "logStatusError", text);
@@ -179,6 +179,7 @@ static Instance *instantiate(const char *function, Interface type, fmi3String in
                              fmi3String instantiationToken, fmi3Boolean loggingOn,
                              fmi3InstanceEnvironment environment, fmi3LogMessageCallback logger) {
     Instance *s;
+    char text[MODEL_MESSAGE_SIZE];
     if (!instanceName || !*instanceName) {
         instantiate_error(logger, environment, function, "empty instance name");
         return NULL;
@@ -202,6 +203,13 @@ static Instance *instantiate(const char *function, Interface type, fmi3String in
     s->log_error = 1;
     s->log_info = loggingOn ? 1 : 0;
     s->mode = MODE_INSTANTIATED;
+    /* The FMI 3.0 edition serves models without resources (resourcePath is a path, not a URI). */
+    if (model_instantiate(&s->m, NULL, text) != MODEL_OK) {
+        instantiate_error(logger, environment, function, text);
+        free(s->name);
+        free(s);
+        return NULL;
+    }
     model_set_start_values(&s->m);
     log_info(s, "%s instantiated for %s", instanceName, type == MODEL_EXCHANGE ? "Model Exchange" : "Co-Simulation");
     return s;
@@ -266,6 +274,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 void fmi3FreeInstance(fmi3Instance instance) {
     Instance *s = (Instance *)instance;
     if (!s) return;
+    model_free(&s->m);
     free(s->name);
     free(s);
 }
@@ -282,7 +291,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     if (stopTimeDefined && !(stopTime >= startTime))
         return fail(s, "fmi3EnterInitializationMode", "stopTime %g is before startTime %g", stopTime, startTime);
     s->m.time = startTime;
-    model_apply_initial_state(&s->m);
+    model_enter_initialization(&s->m);
     s->mode = MODE_INITIALIZATION;
     return fmi3OK;
 }
@@ -291,8 +300,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     Instance *s = (Instance *)instance;
     char msg[MODEL_MESSAGE_SIZE];
     if (!allowed(s, "fmi3ExitInitializationMode", MODE_INITIALIZATION)) return fmi3Error;
-    if (model_check_parameters(&s->m, msg) != MODEL_OK) return fail(s, "fmi3ExitInitializationMode", "%s", msg);
-    model_apply_initial_state(&s->m);
+    if (model_exit_initialization(&s->m, msg) != MODEL_OK) return fail(s, "fmi3ExitInitializationMode", "%s", msg);
     s->mode = s->type == MODEL_EXCHANGE ? MODE_EVENT : MODE_STEP;
     log_info(s, "initialized at t = %g s", s->m.time);
     return fmi3OK;
@@ -308,7 +316,9 @@ fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
 fmi3Status fmi3Terminate(fmi3Instance instance) {
     Instance *s = (Instance *)instance;
     /* Allowed after fmi3Discard; after fmi3Error only fmi3Reset or fmi3FreeInstance. */
+    char msg[MODEL_MESSAGE_SIZE];
     if (!allowed(s, "fmi3Terminate", RUNNING | MODE_STEP_FAILED)) return fmi3Error;
+    if (model_terminate(&s->m, msg) != MODEL_OK) return fail(s, "fmi3Terminate", "%s", msg);
     s->mode = MODE_TERMINATED;
     return fmi3OK;
 }

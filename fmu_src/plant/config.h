@@ -5,6 +5,9 @@
 #include "platform.h"
 #include "variables.h" /* generated: value references, sizes, GUID */
 
+#define MODEL_EXCHANGE_SUPPORTED 1
+#define FMU_STATE_SUPPORTED 1
+
 /* Everything that defines an instance's behaviour; an FMU state is a copy of this struct. */
 typedef struct {
     double time;

@@ -86,6 +86,17 @@ static const BooleanVariable *boolean_variable(unsigned int vr) {
     return in_block(vr, VR_FIRST_BOOLEAN, N_BOOLEAN_VR) ? &BOOLEAN_VARIABLES[vr - VR_FIRST_BOOLEAN] : NULL;
 }
 
+static void apply_initial_state(ModelData *m);
+
+ModelStatus model_instantiate(ModelData *m, const char *resource_location, char *msg) {
+    (void)m; /* the plant needs no resources */
+    (void)resource_location;
+    (void)msg;
+    return MODEL_OK;
+}
+
+void model_free(ModelData *m) { (void)m; /* owns no memory */ }
+
 void model_set_start_values(ModelData *m) {
     unsigned int vr;
     memset(m, 0, sizeof(*m));
@@ -99,10 +110,11 @@ void model_set_start_values(ModelData *m) {
     for (vr = VR_FIRST_BOOLEAN; vr < VR_FIRST_BOOLEAN + N_BOOLEAN_VR; vr++) {
         *boolean_ref(m, vr) = BOOLEAN_VARIABLES[vr - VR_FIRST_BOOLEAN].start;
     }
-    model_apply_initial_state(m);
+    apply_initial_state(m);
 }
 
-void model_apply_initial_state(ModelData *m) {
+/* Copy the initial state parameters into the states (while initialization lasts). */
+static void apply_initial_state(ModelData *m) {
     memcpy(m->q, m->q0, sizeof(m->q));
     memcpy(m->qd, m->qd0, sizeof(m->qd));
     m->steps = 0;
@@ -179,7 +191,8 @@ static ModelStatus check_link(const ModelData *m, int i, char *msg) {
     return MODEL_OK;
 }
 
-ModelStatus model_check_parameters(const ModelData *m, char *msg) {
+/* Cross-checks of parameters that single min/max bounds cannot express. */
+static ModelStatus check_parameters(const ModelData *m, char *msg) {
     int i;
     if (m->rocking.rock_f_min > m->rocking.rock_f_max) {
         snprintf(msg, MODEL_MESSAGE_SIZE,
@@ -227,7 +240,21 @@ ModelStatus model_check_data(const ModelData *m, char *msg) {
             return MODEL_ERROR;
         }
     }
-    return model_check_parameters(m, msg);
+    return check_parameters(m, msg);
+}
+
+void model_enter_initialization(ModelData *m) { apply_initial_state(m); }
+
+ModelStatus model_exit_initialization(ModelData *m, char *msg) {
+    if (check_parameters(m, msg) != MODEL_OK) return MODEL_ERROR;
+    apply_initial_state(m);
+    return MODEL_OK;
+}
+
+ModelStatus model_terminate(ModelData *m, char *msg) {
+    (void)m;
+    (void)msg;
+    return MODEL_OK;
 }
 
 ModelStatus model_restore(ModelData *m, const ModelData *saved, char *msg) {
@@ -479,7 +506,7 @@ ModelStatus model_set_real(ModelData *m, const unsigned int vr[], size_t n, cons
         *real_ref(m, vr[i]) = value[i];
         if (v->kind == KIND_PARAMETER) {
             m->platform.ready = 0;
-            model_apply_initial_state(m);
+            apply_initial_state(m);
         }
     }
     return MODEL_OK;
@@ -542,4 +569,24 @@ ModelStatus model_set_boolean(ModelData *m, const unsigned int vr[], size_t n, c
         *boolean_ref(m, vr[i]) = value[i] != 0;
     }
     return MODEL_OK;
+}
+
+static ModelStatus no_string(const unsigned int vr[], size_t n, char *msg) {
+    if (n == 0) return MODEL_OK;
+    snprintf(msg, MODEL_MESSAGE_SIZE, "value reference %u is not a String variable", vr[0]);
+    return MODEL_ERROR;
+}
+
+ModelStatus model_get_string(ModelData *m, const unsigned int vr[], size_t n, const char *value[], char *msg) {
+    (void)m;
+    (void)value;
+    return no_string(vr, n, msg);
+}
+
+ModelStatus model_set_string(ModelData *m, const unsigned int vr[], size_t n, const char *const value[],
+                             int parameters_settable, char *msg) {
+    (void)m;
+    (void)value;
+    (void)parameters_settable;
+    return no_string(vr, n, msg);
 }
