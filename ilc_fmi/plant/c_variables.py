@@ -8,7 +8,6 @@ from .variables import (
     MODEL_IDENTIFIER,
     N_STATES,
     PLATFORM_SINES,
-    Variable,
     array_variables,
     model_variables,
 )
@@ -31,17 +30,12 @@ _MACROS = {  # C macro -> name of the block's first variable
 }
 
 
-def _of_type(type_name) -> list[Variable]:
-    return [v for v in model_variables() if v.type == type_name]
-
-
 def _c_double(value) -> str:
     return repr(float(value))
 
 
 def variables_h(guid: str) -> str:
     vr = {v.name: v.vr for v in model_variables()}
-    integers, booleans = _of_type("Integer"), _of_type("Boolean")
     lines = [
         HEADER,
         "#ifndef VARIABLES_H",
@@ -64,30 +58,30 @@ def variables_h(guid: str) -> str:
         "",
     ]
     lines += [f"#define {macro} {vr[name]}" for macro, name in _MACROS.items()]
-    lines += [
-        "",
-        f"#define N_REAL_VR {max(v.vr for v in _of_type('Real')) + 1}",
-        f"#define VR_FIRST_INTEGER {integers[0].vr}",
-        f"#define N_INTEGER_VR {len(integers)}",
-        f"#define VR_FIRST_BOOLEAN {booleans[0].vr}",
-        f"#define N_BOOLEAN_VR {len(booleans)}",
-        "",
-        "#endif",
-        "",
-    ]
+    lines += ["", *table_sizes(model_variables()), "", "#endif", ""]
     return "\n".join(lines)
 
 
-def variables_c() -> str:
-    """The tables in plain positional initializers (valid C99 and C++), one Real entry per value reference."""
-    reals, integers, booleans = _of_type("Real"), _of_type("Integer"), _of_type("Boolean")
-    for group in (integers, booleans):
-        assert [v.vr for v in group] == list(range(group[0].vr, group[0].vr + len(group))), "gap in vr block"
-    by_vr = {v.vr: v for v in reals}
-    lines = [HEADER, "#include <float.h>", "#include <limits.h>", "", '#include "model.h"', "",
-             "const RealVariable REAL_VARIABLES[N_REAL_VR] = {"]
-    for vr in range(max(by_vr) + 1):
-        v = by_vr.get(vr)
+def _c_string(text) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _block(variables):
+    """The variables of one type as a consecutive block of value references: {vr: variable}, gaps None."""
+    by_vr = {v.vr: v for v in variables}
+    return {vr: by_vr.get(vr) for vr in range(min(by_vr), max(by_vr) + 1)}
+
+
+def table_lines(variables) -> list[str]:
+    """C definitions of the variable tables of model.h (REAL_VARIABLES, INTEGER_VARIABLES, BOOLEAN_VARIABLES
+    and, when there are String variables, STRING_VARIABLES) in plain positional initializers (valid C99 and
+    C++). Reals are indexed by value reference, the others from their first one; a value reference without
+    a variable of the type is KIND_UNUSED."""
+    of_type = {t: [v for v in variables if v.type == t] for t in ("Real", "Integer", "Boolean", "String")}
+    reals = {v.vr: v for v in of_type["Real"]}
+    lines = ["const RealVariable REAL_VARIABLES[N_REAL_VR] = {"]
+    for vr in range(max(reals) + 1):
+        v = reals.get(vr)
         if v is None:
             lines.append(f'    {{"", KIND_UNUSED, 0, 0.0, 0.0, 0.0}}, /* {vr} */')
             continue
@@ -97,14 +91,46 @@ def variables_c() -> str:
         high = _c_double(v.max) if v.max is not None else "DBL_MAX"
         lines.append(f'    {{"{v.name}", {_KINDS[v.causality]}, {has_start}, {start}, {low}, {high}}}, /* {vr} */')
     lines += ["};", "", "const IntegerVariable INTEGER_VARIABLES[N_INTEGER_VR] = {"]
-    for v in integers:
+    for vr, v in _block(of_type["Integer"]).items():
+        if v is None:
+            lines.append(f'    {{"", KIND_UNUSED, 0, 0, 0}}, /* {vr} */')
+            continue
         low = str(v.min) if v.min is not None else "INT_MIN"
         high = str(v.max) if v.max is not None else "INT_MAX"
         lines.append(f'    {{"{v.name}", {_KINDS[v.causality]}, {v.start}, {low}, {high}}},')
     lines += ["};", "", "const BooleanVariable BOOLEAN_VARIABLES[N_BOOLEAN_VR] = {"]
-    for v in booleans:
+    for vr, v in _block(of_type["Boolean"]).items():
+        if v is None:
+            lines.append(f'    {{"", KIND_UNUSED, 0}}, /* {vr} */')
+            continue
         lines.append(f'    {{"{v.name}", {_KINDS[v.causality]}, {int(bool(v.start))}}},')
-    lines += ["};", "", "size_t model_value_count(unsigned int vr) {", "    switch (vr) {"]
+    lines.append("};")
+    if of_type["String"]:
+        lines += ["", "const StringVariable STRING_VARIABLES[N_STRING_VR] = {"]
+        for vr, v in _block(of_type["String"]).items():
+            if v is None:
+                lines.append(f'    {{"", KIND_UNUSED, ""}}, /* {vr} */')
+                continue
+            lines.append(f'    {{"{v.name}", {_KINDS[v.causality]}, {_c_string(v.start or "")}}},')
+        lines.append("};")
+    return lines
+
+
+def table_sizes(variables) -> list[str]:
+    """The macros of variables.h that size the tables of table_lines."""
+    lines = [f"#define N_REAL_VR {max(v.vr for v in variables if v.type == 'Real') + 1}"]
+    for type_name, macro in (("Integer", "INTEGER"), ("Boolean", "BOOLEAN"), ("String", "STRING")):
+        vrs = [v.vr for v in variables if v.type == type_name]
+        if vrs:
+            lines += [f"#define VR_FIRST_{macro} {min(vrs)}", f"#define N_{macro}_VR {max(vrs) - min(vrs) + 1}"]
+    return lines
+
+
+def variables_c() -> str:
+    """The plant's tables, one Real entry per value reference, and the FMI 3.0 array sizes."""
+    lines = [HEADER, "#include <float.h>", "#include <limits.h>", "", '#include "model.h"', ""]
+    lines += table_lines(model_variables())
+    lines += ["", "size_t model_value_count(unsigned int vr) {", "    switch (vr) {"]
     by_count: dict[int, list[int]] = {}
     for a in array_variables():
         by_count.setdefault(a.count, []).append(a.first.vr)
