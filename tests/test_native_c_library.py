@@ -1,0 +1,639 @@
+"""The native controller's C library (fmu_src/controller: files, npy, reference_csv, q_filter, resample)
+against the Python modules it reproduces: same bytes, same numbers, same messages.
+
+The library is built once per session with the project's toolchain and called through ctypes; a small C
+file written here exports the functions, which the FMU build keeps hidden.
+"""
+
+import ctypes
+import io
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from ilc_fmi import toolchain
+from ilc_fmi.controller import law, memory, resample
+from ilc_fmi.controller.memory import LearningMemoryError
+from ilc_fmi.reference_file import COLUMNS, Reference, ReferenceError, read_reference, write_reference
+
+ROOT = Path(__file__).resolve().parents[1]
+CONTROLLER_SOURCES = ROOT / "fmu_src" / "controller"
+LIBRARY_FILES = ["files.c", "npy.c", "reference_csv.c", "q_filter.c", "resample.c"]
+HEADERS = ["files.h", "npy.h", "reference_csv.h", "q_filter.h", "resample.h"]
+MSG_SIZE = 1024
+DT = 9.8 / 9664  # the ellipse reference's step
+
+# Exports for the tests. It includes q_filter.c itself to reach the filter design, which is static there.
+EXPORTS_C = textwrap.dedent("""
+    #include <stdlib.h>
+    #include "files.h"
+    #include "npy.h"
+    #include "reference_csv.h"
+    #include "resample.h"
+    #include "q_filter.c"
+    #define EXPORT __attribute__((visibility("default")))
+    EXPORT int t_files_read_regular(const char *path, size_t max_bytes, char **data, size_t *size, int *not_found,
+                                    char *msg, size_t msg_size)
+    { return files_read_regular(path, max_bytes, data, size, not_found, msg, msg_size); }
+    EXPORT int t_files_write_atomically(const char *path, const void *data, size_t size, char *msg, size_t msg_size)
+    { return files_write_atomically(path, data, size, msg, msg_size); }
+    EXPORT int t_npy_read_memory(const char *path, size_t max_rows, double **tau_ilc, size_t *n_rows, char *msg,
+                                 size_t msg_size)
+    { return npy_read_memory(path, max_rows, tau_ilc, n_rows, msg, msg_size); }
+    EXPORT int t_npy_write_memory(const char *path, const double *tau_ilc, size_t n_rows, char *msg, size_t msg_size)
+    { return npy_write_memory(path, tau_ilc, n_rows, msg, msg_size); }
+    EXPORT int t_reference_read(const char *path, Reference *ref, char *msg, size_t msg_size)
+    { return reference_read(path, ref, msg, msg_size); }
+    EXPORT void t_reference_free(Reference *ref) { reference_free(ref); }
+    EXPORT int t_q_filter_apply(double *x, size_t n, size_t columns, double cutoff, double dt, char *msg,
+                                size_t msg_size)
+    { return q_filter_apply(x, n, columns, cutoff, dt, msg, msg_size); }
+    EXPORT void t_q_filter_design(double cutoff, double dt, double *b, double *a, double *zi)
+    {
+        Butterworth2 filter;
+        int k;
+        design(cutoff, dt, &filter);
+        for (k = 0; k < 3; k++) { b[k] = filter.b[k]; a[k] = filter.a[k]; }
+        zi[0] = filter.zi[0];
+        zi[1] = filter.zi[1];
+    }
+    EXPORT size_t t_resample_grid_count(double duration, double h) { return resample_grid_count(duration, h); }
+    EXPORT void t_resample_hermite5(double dt, size_t n, size_t columns, const double *q, const double *qd,
+                                    const double *qdd, double h, size_t m, double *q_out, double *qd_out,
+                                    double *qdd_out)
+    { resample_hermite5(dt, n, columns, q, qd, qdd, h, m, q_out, qd_out, qdd_out); }
+    EXPORT void t_free(void *p) { free(p); }
+""")
+
+c_double_p = ctypes.POINTER(ctypes.c_double)
+
+
+class CReference(ctypes.Structure):
+    _fields_ = [("n", ctypes.c_size_t), ("dt", ctypes.c_double), ("time", c_double_p), ("q_d", c_double_p),
+                ("qd_d", c_double_p), ("qdd_d", c_double_p)]
+
+
+def _copy_sources(directory):
+    directory.mkdir(parents=True, exist_ok=True)
+    for name in LIBRARY_FILES + HEADERS:
+        shutil.copy(CONTROLLER_SOURCES / name, directory / name)
+    shutil.copy(ROOT / "fmu_src" / "common" / "internal_names.h", directory / "internal_names.h")
+    return directory
+
+
+@pytest.fixture(scope="session")
+def lib(tmp_path_factory):
+    if not toolchain.available("linux-x86_64"):
+        pytest.skip("builds and loads a Linux x86-64 library")
+    sources = _copy_sources(tmp_path_factory.mktemp("c_library_sources"))
+    (sources / "test_exports.c").write_text(EXPORTS_C)
+    output = tmp_path_factory.mktemp("c_library") / "libcontroller_test.so"
+    names = [n for n in LIBRARY_FILES if n != "q_filter.c"] + ["test_exports.c"]
+    toolchain.compile_library("linux-x86_64", sources, names, output)
+    library = ctypes.CDLL(str(output))
+    size_t, char_p, int_p = ctypes.c_size_t, ctypes.c_char_p, ctypes.POINTER(ctypes.c_int)
+    signatures = {
+        "t_files_read_regular": [char_p, size_t, ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(size_t), int_p,
+                                 char_p, size_t],
+        "t_files_write_atomically": [char_p, ctypes.c_void_p, size_t, char_p, size_t],
+        "t_npy_read_memory": [char_p, size_t, ctypes.POINTER(c_double_p), ctypes.POINTER(size_t), char_p, size_t],
+        "t_npy_write_memory": [char_p, c_double_p, size_t, char_p, size_t],
+        "t_reference_read": [char_p, ctypes.POINTER(CReference), char_p, size_t],
+        "t_q_filter_apply": [c_double_p, size_t, size_t, ctypes.c_double, ctypes.c_double, char_p, size_t],
+        "t_q_filter_design": [ctypes.c_double, ctypes.c_double, c_double_p, c_double_p, c_double_p],
+        "t_resample_grid_count": [ctypes.c_double, ctypes.c_double],
+        "t_resample_hermite5": [ctypes.c_double, size_t, size_t, c_double_p, c_double_p, c_double_p,
+                                ctypes.c_double, size_t, c_double_p, c_double_p, c_double_p],
+    }
+    for name, argtypes in signatures.items():
+        getattr(library, name).argtypes = argtypes
+        getattr(library, name).restype = ctypes.c_int
+    library.t_resample_grid_count.restype = size_t
+    library.t_reference_free.restype = None
+    library.t_resample_hermite5.restype = None
+    library.t_q_filter_design.restype = None
+    library.t_free.argtypes = [ctypes.c_void_p]
+    library.t_free.restype = None
+    library.path = output
+    return library
+
+
+def _ptr(array):
+    return array.ctypes.data_as(c_double_p)
+
+
+def c_read_memory(lib, path, max_rows):
+    data, rows, msg = c_double_p(), ctypes.c_size_t(), ctypes.create_string_buffer(MSG_SIZE)
+    if lib.t_npy_read_memory(str(path).encode(), max_rows, ctypes.byref(data), ctypes.byref(rows), msg, MSG_SIZE):
+        assert not data
+        return None, msg.value.decode()
+    try:
+        return np.ctypeslib.as_array(data, shape=(rows.value, 7)).copy(), ""
+    finally:
+        lib.t_free(data)
+
+
+def c_write_memory(lib, path, tau_ilc):
+    tau_ilc = np.ascontiguousarray(tau_ilc, dtype=np.float64)
+    msg = ctypes.create_string_buffer(MSG_SIZE)
+    result = lib.t_npy_write_memory(str(path).encode(), _ptr(tau_ilc), len(tau_ilc), msg, MSG_SIZE)
+    return result, msg.value.decode()
+
+
+def c_read_reference(lib, path):
+    ref, msg = CReference(), ctypes.create_string_buffer(MSG_SIZE)
+    if lib.t_reference_read(str(path).encode(), ctypes.byref(ref), msg, MSG_SIZE):
+        assert not ref.time and not ref.q_d
+        return None, msg.value.decode()
+    try:
+        n = ref.n
+        arrays = [np.ctypeslib.as_array(ref.time, shape=(n,)).copy()]
+        arrays += [np.ctypeslib.as_array(p, shape=(n, 7)).copy() for p in (ref.q_d, ref.qd_d, ref.qdd_d)]
+        assert ref.dt == arrays[0][1] - arrays[0][0]
+        return Reference(*arrays), ""
+    finally:
+        lib.t_reference_free(ctypes.byref(ref))
+        lib.t_reference_free(ctypes.byref(ref))  # twice is safe
+
+
+def python_message(function, *args):
+    with pytest.raises((LearningMemoryError, ReferenceError)) as error:
+        function(*args)
+    return str(error.value)
+
+
+def with_timeout(function, seconds=5.0):
+    """function() in a thread: a read that blocks (a FIFO, /dev/zero) fails the test instead of hanging it."""
+    outcome = []
+    thread = threading.Thread(target=lambda: outcome.append(function()), daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert outcome, f"blocked for more than {seconds} s"
+    return outcome[0]
+
+
+def same_bits(a, b):
+    a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+    return a.shape == b.shape and a.view(np.uint64).tobytes() == b.view(np.uint64).tobytes()
+
+
+# ---- learning memory (npy.c, files.c) ----
+
+@pytest.mark.parametrize("rows", [1, 3, 9665, 100000])
+def test_written_memory_is_numpy_save_byte_for_byte(lib, tmp_path, rows):
+    tau_ilc = np.random.default_rng(rows).normal(scale=10.0, size=(rows, 7))
+    tau_ilc[0, 0] = -0.0
+    expected = io.BytesIO()
+    np.save(expected, tau_ilc, allow_pickle=False)
+    path = tmp_path / "tau_ilc.npy"
+    assert c_write_memory(lib, path, tau_ilc) == (0, "")
+    assert path.read_bytes() == expected.getvalue()
+    assert [p.name for p in tmp_path.iterdir()] == ["tau_ilc.npy"]
+    back, msg = c_read_memory(lib, path, rows)
+    assert msg == "" and same_bits(back, tau_ilc)
+
+
+def test_written_memory_replaces_the_old_one_with_the_umask_permissions(lib, tmp_path):
+    path = tmp_path / "tau_ilc.npy"
+    memory.write_memory(path, np.ones((5, 7)))
+    old_umask = os.umask(0o027)
+    try:
+        assert c_write_memory(lib, path, np.full((4, 7), 2.0)) == (0, "")
+        assert c_write_memory(lib, tmp_path / "new.npy", np.full((4, 7), 3.0)) == (0, "")
+    finally:
+        os.umask(old_umask)
+    np.testing.assert_array_equal(memory.read_memory(path, 4), np.full((4, 7), 2.0))
+    assert stat.S_IMODE(os.stat(tmp_path / "new.npy").st_mode) == 0o640
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new.npy", "tau_ilc.npy"]
+
+
+@pytest.mark.parametrize("layout", ["C", "F", "version 2.0", "version 3.0"])
+def test_reads_numpy_files_bit_exactly(lib, tmp_path, layout):
+    tau_ilc = np.random.default_rng(7).normal(size=(123, 7))
+    path = tmp_path / "tau_ilc.npy"
+    if layout == "C":
+        np.save(path, tau_ilc)
+    elif layout == "F":
+        np.save(path, np.asfortranarray(tau_ilc))
+        assert b"'fortran_order': True" in path.read_bytes()[:128]
+    else:
+        with open(path, "wb") as f:
+            np.lib.format.write_array(f, tau_ilc, version=(int(layout[-3]), 0))
+    back, msg = c_read_memory(lib, path, 123)
+    assert msg == "" and same_bits(back, tau_ilc)
+    assert same_bits(back, memory.read_memory(path, 123))
+    back, msg = c_read_memory(lib, path, 1000)  # max_rows is a bound, not the expected length
+    assert msg == "" and same_bits(back, tau_ilc)
+
+
+def _save(path, array):
+    np.save(path, array)
+    return path
+
+
+BAD_MEMORIES = {
+    "float32": lambda p: _save(p, np.zeros((5, 7), np.float32)),
+    "int32": lambda p: _save(p, np.zeros((5, 7), np.int32)),
+    "big-endian": lambda p: _save(p, np.zeros((5, 7), ">f8")),
+    "1-D": lambda p: _save(p, np.zeros(7)),
+    "3-D": lambda p: _save(p, np.zeros((5, 7, 1))),
+    "6 joints": lambda p: _save(p, np.zeros((5, 6))),
+    "nan": lambda p: _save(p, np.where(np.arange(35).reshape(5, 7) == 17, np.nan, 1.0)),
+    "-inf": lambda p: _save(p, np.where(np.arange(35).reshape(5, 7) == 34, -np.inf, 1.0)),
+    "fortran inf": lambda p: _save(p, np.asfortranarray(np.where(np.arange(35).reshape(5, 7) == 8, np.inf, 1.0))),
+    "larger than allowed": lambda p: _save(p, np.zeros((200, 7))),
+}
+
+
+@pytest.mark.parametrize("case", BAD_MEMORIES)
+def test_bad_memories_are_refused_with_python_s_message(lib, tmp_path, case):
+    path = BAD_MEMORIES[case](tmp_path / f"{case}.npy")
+    back, msg = c_read_memory(lib, path, 5)
+    assert back is None
+    assert msg == python_message(memory.read_memory, str(path), 5)
+
+
+@pytest.mark.parametrize("case", ["truncated", "longer", "garbage", "empty", "bad version", "bad header", "no magic"])
+def test_files_that_are_not_npy_are_refused(lib, tmp_path, case):
+    path = tmp_path / "tau_ilc.npy"
+    np.save(path, np.ones((5, 7)))
+    data = path.read_bytes()
+    data = {
+        "truncated": data[:-8], "longer": data + b"\0" * 8, "garbage": os.urandom(300), "empty": b"",
+        "bad version": data[:6] + b"\x04\x00" + data[8:],
+        "bad header": data.replace(b"'shape'", b"'shapf'"), "no magic": b"NUMPY!" + data[6:],
+    }[case]
+    path.write_bytes(data)
+    back, msg = c_read_memory(lib, path, 5)
+    prefix = f"{path}: not a NumPy .npy learning memory ("
+    assert back is None and msg.startswith(prefix) and msg.endswith(")"), msg
+    if case != "longer":  # numpy ignores bytes after the array; the C reader wants the exact size
+        assert python_message(memory.read_memory, str(path), 5).startswith(prefix)
+
+
+def test_no_samples_and_more_samples_than_allowed(lib, tmp_path):
+    path = _save(tmp_path / "empty.npy", np.zeros((0, 7)))
+    assert c_read_memory(lib, path, 5) == (None, f"{path}: learning memory has no samples")
+    path = _save(tmp_path / "long.npy", np.zeros((6, 7)))
+    assert c_read_memory(lib, path, 6)[1] == ""
+    assert c_read_memory(lib, path, 5) == (None, f"{path}: learning memory has 6 samples, more than the 5 allowed")
+
+
+def test_a_header_claiming_a_huge_array_is_refused_at_once(lib, tmp_path):
+    path = tmp_path / "huge.npy"
+    path.write_bytes(np.lib.format.magic(1, 0) + np.uint16(118).tobytes()
+                     + b"{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000000, 7), }".ljust(117)
+                     + b"\n" + np.zeros(7).tobytes())
+    start = time.perf_counter()
+    back, msg = c_read_memory(lib, path, 10**6)
+    assert time.perf_counter() - start < 0.5
+    assert msg == f"{path}: learning memory has 1000000000000000 samples, more than the 1000000 allowed"
+    back, msg = c_read_memory(lib, path, 2**60)  # allowed, but the file does not hold it
+    assert msg.startswith(f"{path}: not a NumPy .npy learning memory (")
+
+
+def test_missing_and_special_files_are_refused_without_blocking(lib, tmp_path):
+    fifo = tmp_path / "fifo.npy"
+    os.mkfifo(fifo)
+    for path in (tmp_path / "missing.npy", fifo, Path("/dev/zero"), tmp_path):
+        back, msg = with_timeout(lambda path=path: c_read_memory(lib, path, 5))
+        assert back is None and msg == python_message(memory.read_memory, str(path), 5)
+    assert msg.endswith(": cannot read the learning memory: not a regular file (directory)")
+
+
+def test_thousands_separators_in_the_size_message(lib, tmp_path):
+    path = _save(tmp_path / "big.npy", np.zeros((20000, 7)))
+    back, msg = c_read_memory(lib, path, 100)
+    assert msg == python_message(memory.read_memory, str(path), 100)
+    assert msg.endswith("1,120,128 bytes, larger than the 9,696 allowed")
+
+
+def test_a_non_finite_memory_is_not_written(lib, tmp_path):
+    path = tmp_path / "tau_ilc.npy"
+    memory.write_memory(path, np.ones((5, 7)))
+    for value, at in ((np.nan, (3, 6)), (np.inf, (0, 0)), (-np.inf, (4, 2))):
+        tau_ilc = np.ones((5, 7))
+        tau_ilc[at] = value
+        assert c_write_memory(lib, path, tau_ilc) == (-1, python_message(memory.write_memory, str(path), tau_ilc))
+    np.testing.assert_array_equal(memory.read_memory(path, 5), np.ones((5, 7)))
+
+
+def test_only_regular_files_are_replaced(lib, tmp_path):
+    fifo = tmp_path / "fifo.npy"
+    os.mkfifo(fifo)
+    target = tmp_path / "target.npy"
+    memory.write_memory(target, np.ones((5, 7)))
+    link = tmp_path / "link.npy"
+    link.symlink_to(target)
+    for path in (fifo, link, Path("/dev/null"), tmp_path):
+        result, msg = with_timeout(lambda path=path: c_write_memory(lib, path, np.zeros((5, 7))))
+        assert result == -1 and msg == python_message(memory.write_memory, str(path), np.zeros((5, 7)))
+    assert msg.endswith("is a directory, not a regular file: not replaced")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode) and link.is_symlink()
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    np.testing.assert_array_equal(memory.read_memory(target, 5), np.ones((5, 7)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo.npy", "link.npy", "target.npy"]
+
+
+def test_a_failed_write_leaves_no_temporary_file_and_the_old_memory(lib, tmp_path):
+    path = tmp_path / "missing" / "tau_ilc.npy"
+    result, msg = c_write_memory(lib, path, np.ones((5, 7)))
+    assert (result, msg) == (-1, python_message(memory.write_memory, str(path), np.ones((5, 7))))
+    assert msg.endswith(": cannot write the learning memory: No such file or directory")
+    if os.geteuid() == 0:
+        return  # root writes into a read-only directory
+    directory = tmp_path / "read-only"
+    directory.mkdir()
+    path = directory / "tau_ilc.npy"
+    memory.write_memory(path, np.ones((5, 7)))
+    directory.chmod(0o555)
+    try:
+        result, msg = c_write_memory(lib, path, np.zeros((5, 7)))
+        assert (result, msg) == (-1, python_message(memory.write_memory, str(path), np.zeros((5, 7))))
+    finally:
+        directory.chmod(0o755)
+    assert [p.name for p in directory.iterdir()] == ["tau_ilc.npy"]
+    np.testing.assert_array_equal(memory.read_memory(path, 5), np.ones((5, 7)))
+
+
+def test_a_write_failing_halfway_removes_its_temporary_file(lib, tmp_path):
+    """A file size limit makes the write fail after the temporary file exists (a full disk, say)."""
+    path = tmp_path / "tau_ilc.npy"
+    memory.write_memory(path, np.ones((5, 7)))
+    script = textwrap.dedent(f"""
+        import ctypes, resource, signal, numpy as np
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (10000, 10000))
+        lib = ctypes.CDLL({str(lib.path)!r})
+        tau = np.zeros((1000, 7))
+        msg = ctypes.create_string_buffer(512)
+        r = lib.t_npy_write_memory({str(path).encode()!r}, tau.ctypes.data_as(ctypes.c_void_p),
+                                   ctypes.c_size_t(1000), msg, ctypes.c_size_t(512))
+        print(r, msg.value.decode())
+    """)
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=20)
+    assert result.stdout.strip() == f"-1 {path}: cannot write the learning memory: File too large", result.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["tau_ilc.npy"]
+    np.testing.assert_array_equal(memory.read_memory(path, 5), np.ones((5, 7)))
+
+
+def test_read_regular_file_bounds(lib, tmp_path):
+    path = tmp_path / "data.bin"
+    path.write_bytes(b"abc\0def")
+    data, size, not_found = ctypes.c_void_p(), ctypes.c_size_t(), ctypes.c_int(7)
+    msg = ctypes.create_string_buffer(MSG_SIZE)
+    assert lib.t_files_read_regular(str(path).encode(), 7, ctypes.byref(data), ctypes.byref(size),
+                                    ctypes.byref(not_found), msg, MSG_SIZE) == 0
+    assert ctypes.string_at(data, size.value + 1) == b"abc\0def\0" and not_found.value == 0
+    lib.t_free(data)
+    assert lib.t_files_read_regular(str(path).encode(), 6, ctypes.byref(data), ctypes.byref(size),
+                                    ctypes.byref(not_found), msg, MSG_SIZE) == -1
+    assert msg.value == b"7 bytes, larger than the 6 allowed" and not data
+    assert lib.t_files_read_regular(str(tmp_path / "none").encode(), 6, ctypes.byref(data), ctypes.byref(size),
+                                    ctypes.byref(not_found), msg, MSG_SIZE) == -1
+    assert not_found.value == 1 and msg.value == b"No such file or directory"
+    empty = tmp_path / "empty"
+    empty.write_bytes(b"")
+    assert lib.t_files_read_regular(str(empty).encode(), 0, ctypes.byref(data), ctypes.byref(size), None,
+                                    msg, MSG_SIZE) == 0
+    assert size.value == 0 and ctypes.string_at(data, 1) == b"\0"
+    lib.t_free(data)
+
+
+# ---- reference CSV (reference_csv.c) ----
+
+@pytest.fixture(scope="session")
+def ellipse_reference_csv(tmp_path_factory):
+    """The project's reference, as `ilc-fmi build` writes it."""
+    from ilc_fmi.build import build_reference
+
+    return build_reference(tmp_path_factory.mktemp("reference"), echo=lambda *_: None)
+
+
+def assert_same_reference(ours, theirs):
+    for name in ("time", "q_d", "qd_d", "qdd_d"):
+        assert same_bits(getattr(ours, name), getattr(theirs, name)), name
+
+
+def test_reads_the_project_reference_bit_for_bit(lib, ellipse_reference_csv):
+    ours, msg = c_read_reference(lib, ellipse_reference_csv)
+    assert msg == ""
+    assert len(ours) == 9665
+    assert_same_reference(ours, read_reference(ellipse_reference_csv))
+
+
+def _random_reference(rows, seed):
+    rng = np.random.default_rng(seed)
+    scale = 10.0 ** rng.integers(-300, 300, size=(rows, 7))
+    return Reference(np.arange(rows) * 1e-3, rng.normal(size=(rows, 7)) * scale, rng.normal(size=(rows, 7)),
+                     rng.uniform(-1e-310, 1e-310, size=(rows, 7)))
+
+
+def test_reads_random_17_digit_values_bit_for_bit(lib, tmp_path):
+    path = tmp_path / "reference.csv"
+    write_reference(path, _random_reference(500, 3))
+    ours, msg = c_read_reference(lib, path)
+    assert msg == ""
+    assert_same_reference(ours, read_reference(path))
+
+
+def _hand_written(line_end="\n", final=True):
+    values = ["0.1", "1e-3", "-0", "  5.  ", "+.5E+2", "\t7", "1E5", "-2.5e-7", "3", "0.30000000000000004",
+              "123456789012345678901234567890", "1e-320", "-.0", "8", "9.", "10", "11", "1.7976931348623157e308",
+              "2.2250738585072014e-308", "4.9e-324", "0.5"]
+    rows = [",".join(["0"] + values), ",".join(["0.25"] + values[::-1]), ",".join(["0.5"] + values)]
+    return ",".join(COLUMNS) + line_end + line_end.join(rows) + (line_end if final else "")
+
+
+@pytest.mark.parametrize("line_end,final", [("\n", True), ("\r\n", True), ("\n", False), ("\r\n", False)])
+def test_reads_hand_written_numbers_like_numpy(lib, tmp_path, line_end, final):
+    path = tmp_path / "reference.csv"
+    path.write_bytes(_hand_written(line_end, final).encode())
+    ours, msg = c_read_reference(lib, path)
+    assert msg == ""
+    assert_same_reference(ours, read_reference(path))
+    assert np.signbit(ours.q_d[0, 2]) and ours.dt == 0.25
+
+
+COMMA_DECIMAL_LOCALES = [b"de_DE.UTF-8", b"de_DE.utf8", b"fr_FR.UTF-8", b"fr_FR.utf8", b"nl_NL.UTF-8", b"it_IT.UTF-8",
+                         b"es_ES.UTF-8", b"ru_RU.UTF-8", b"de_DE"]
+
+
+def test_numbers_do_not_depend_on_the_process_locale(lib, tmp_path):
+    libc = ctypes.CDLL(None)
+    libc.setlocale.restype = ctypes.c_char_p
+    libc.setlocale.argtypes = [ctypes.c_int, ctypes.c_char_p]
+    lc_all = 6  # glibc
+    previous = libc.setlocale(lc_all, None)
+    path = tmp_path / "reference.csv"
+    path.write_bytes(_hand_written().encode())
+    expected = read_reference(path)
+    try:
+        for name in COMMA_DECIMAL_LOCALES:
+            if libc.setlocale(lc_all, name) is not None:
+                break
+        else:
+            pytest.skip("no comma-decimal locale installed")
+        buffer = ctypes.create_string_buffer(32)
+        libc.snprintf(buffer, 32, b"%.1f", ctypes.c_double(0.5))
+        assert buffer.value == b"0,5"  # the locale is in force for the C library
+        ours, msg = c_read_reference(lib, path)
+    finally:
+        libc.setlocale(lc_all, previous)
+    assert msg == ""
+    assert_same_reference(ours, expected)
+
+
+def _reference_text(rows=3):
+    return _hand_written().splitlines()[: rows + 1]
+
+
+BAD_REFERENCES = {
+    "header": lambda: "time,q_d[1]\n0,1\n",
+    "header with spaces": lambda: "time, " + ",".join(COLUMNS[1:]) + "\n",
+    "one row": lambda: "\n".join(_reference_text(1)) + "\n",
+    "no rows": lambda: _reference_text(0)[0] + "\n",
+    "no rows, comments": lambda: _reference_text(0)[0] + "\n# nothing\n\n",
+    "21 columns": lambda: ",".join(COLUMNS) + "\n" + "0" + ",1" * 20 + "\n0.1" + ",1" * 20 + "\n",
+    "23 columns": lambda: ",".join(COLUMNS) + "\n" + "0" + ",1" * 22 + "\n0.1" + ",1" * 22 + "\n",
+    "columns change": lambda: "\n".join(_reference_text(2)) + "\n\n0.5" + ",1" * 20 + "\n",
+    "not a number": lambda: "\n".join(_reference_text(2)).replace(",8,", ", x ,", 1) + "\n",
+    "empty field": lambda: "\n".join(_reference_text(2)).replace(",8,", ",,", 1) + "\n",
+    "hex": lambda: "\n".join(_reference_text(2)).replace(",8,", ",0x8,", 1) + "\n",
+    "quoted": lambda: "\n".join(_reference_text(2)).replace(",8,", ",'8',", 1) + "\n",
+    "nan": lambda: "\n".join(_reference_text(3)).replace(",8,", ",nan,", 3) + "\n",
+    "inf": lambda: "\n".join(_reference_text(2) + [_reference_text(3)[3].replace(",1E5,", ",-Infinity,")]) + "\n",
+    "overflow": lambda: "\n".join(_reference_text(3)).replace(",1E5,", ",1e400,") + "\n",
+    "time from 1": lambda: "\n".join(_reference_text(3)).replace("\n0,", "\n1,", 1) + "\n",
+    "time unequal": lambda: "\n".join(_reference_text(3)).replace("\n0.5,", "\n0.6,", 1) + "\n",
+    "time backwards": lambda: "\n".join(_reference_text(3)).replace("\n0.25,", "\n-0.25,", 1) + "\n",
+    "carriage return": lambda: "\n".join(_reference_text(3)).replace(",8,", ",8\r,", 1) + "\n",
+    "blank line of spaces": lambda: "\n".join(_reference_text(2)) + "\n   \n",
+}
+
+
+@pytest.mark.parametrize("case", BAD_REFERENCES)
+def test_bad_references_are_refused_with_python_s_message(lib, tmp_path, case):
+    path = tmp_path / "reference.csv"
+    path.write_bytes(BAD_REFERENCES[case]().encode())
+    back, msg = c_read_reference(lib, path)
+    assert back is None
+    with pytest.warns(UserWarning) if case.startswith("no rows") else _no_warning():
+        assert msg == python_message(read_reference, path)
+
+
+class _no_warning:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_unreadable_references_are_refused_with_python_s_message(lib, tmp_path):
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    latin1 = tmp_path / "latin1.csv"
+    latin1.write_bytes(",".join(COLUMNS).encode() + b"\n# caf\xe9\n")
+    cut = tmp_path / "cut.csv"
+    cut.write_bytes(",".join(COLUMNS).encode() + b"\n# caf\xc3")
+    for path in (tmp_path / "missing.csv", fifo, Path("/dev/zero"), tmp_path, latin1, cut):
+        back, msg = with_timeout(lambda path=path: c_read_reference(lib, path))
+        assert back is None and msg == python_message(read_reference, path)
+
+
+# ---- Q-filter (q_filter.c) ----
+
+def test_filter_design_is_scipy_s_butterworth(lib):
+    exact = 0
+    cutoffs = [0.5, 10.0, 100.0, 450.0, *np.geomspace(0.01, 0.499 / DT, 200)]
+    for cutoff in cutoffs:
+        b, a, zi = np.zeros(3), np.zeros(3), np.zeros(2)
+        lib.t_q_filter_design(cutoff, DT, _ptr(b), _ptr(a), _ptr(zi))
+        b_scipy, a_scipy = scipy.signal.butter(2, cutoff, fs=1.0 / DT)
+        zi_scipy = scipy.signal.lfilter_zi(b_scipy, a_scipy)
+        np.testing.assert_allclose(b, b_scipy, rtol=1e-14, atol=0)
+        np.testing.assert_allclose(a, a_scipy, rtol=0, atol=1e-14)
+        # (I - A) zi = B is ill-conditioned at low cutoffs: 1e-16 in a gives 1e-12 in zi
+        np.testing.assert_allclose(zi, zi_scipy, rtol=1e-11, atol=0)
+        exact += same_bits(np.r_[b, a, zi], np.r_[b_scipy, a_scipy, zi_scipy])
+    print(f"butter/lfilter_zi: {exact} of {len(cutoffs)} cutoffs bit-identical to scipy's")
+
+
+@pytest.mark.parametrize("n", [10, 11, 100, 9665])
+@pytest.mark.parametrize("cutoff", [0.5, 10.0, 100.0, 450.0])
+def test_q_filter_is_law_q_filter(lib, n, cutoff):
+    x = np.random.default_rng(n).normal(scale=3.0, size=(n, 7)) + np.linspace(0.0, 5.0, n)[:, None]
+    expected = law.q_filter(x, cutoff, DT)
+    ours = x.copy()
+    msg = ctypes.create_string_buffer(MSG_SIZE)
+    assert lib.t_q_filter_apply(_ptr(ours), n, 7, cutoff, DT, msg, MSG_SIZE) == 0, msg.value
+    error = np.max(np.abs(ours - expected)) / np.max(np.abs(x))
+    print(f"q_filter n={n} cutoff={cutoff} Hz: max |C - scipy| / max |x| = {error:.2e}")
+    assert error <= 1e-12
+
+
+def test_q_filter_refuses_short_signals_and_bad_cutoffs(lib):
+    x = np.ones((9, 7))
+    msg = ctypes.create_string_buffer(MSG_SIZE)
+    assert lib.t_q_filter_apply(_ptr(x), 9, 7, 10.0, DT, msg, MSG_SIZE) == -1
+    assert msg.value == b"the Q-filter needs more than 9 samples, got 9"
+    with pytest.raises(ValueError):
+        scipy.signal.filtfilt(*scipy.signal.butter(2, 10.0, fs=1 / DT), x, axis=0, padtype="even")
+    x = np.ones((20, 7))
+    for cutoff in (0.0, -1.0, 0.5 / DT, np.nan):
+        assert lib.t_q_filter_apply(_ptr(x), 20, 7, cutoff, DT, msg, MSG_SIZE) == -1
+        assert msg.value.startswith(b"the Q-filter needs 0 < cutoff < 0.5 / dt")
+    assert np.all(x == 1.0)
+
+
+# ---- resampling (resample.c) ----
+
+def test_grid_count_is_len_of_resample_grid(lib):
+    rng = np.random.default_rng(5)
+    cases = [(9.8, 1e-3), (9.8, DT), (9.8, 5e-4), (9.8, 2e-3), (9.8, DT * 1.5), (0.3, 0.1), (1.0, 0.1), (0.0, 1e-3),
+             (1e-3, 1e-3), (0.7, 0.1), (9.8, 0.7), (1.0, 1.0 / 3.0)]
+    cases += [(k * h, h) for k in (1, 7, 100, 9664) for h in (1e-3, 0.1, DT, 1.0 / 3.0)]
+    cases += [(k * h * (1.0 - f), h) for k in (10, 9664) for h in (1e-3, DT) for f in (0.9e-6 / k, 1.1e-6 / k)]
+    cases += [(float(d), float(h)) for d, h in zip(rng.uniform(0, 20, 200), rng.uniform(1e-4, 0.05, 200))]
+    for duration, h in cases:
+        assert lib.t_resample_grid_count(duration, h) == len(resample.grid(duration, h)), (duration, h)
+
+
+@pytest.mark.parametrize("h", [1e-3, 5e-4, 2e-3, DT * 1.5])
+def test_hermite5_is_resample_hermite5(lib, ellipse_reference_csv, h):
+    ref = read_reference(ellipse_reference_csv)
+    duration = ref.time[-1]
+    time_points = resample.grid(duration, h)
+    m = len(time_points)
+    assert lib.t_resample_grid_count(duration, h) == m
+    expected = resample.hermite5(ref.dt, ref.q_d, ref.qd_d, ref.qdd_d, time_points)
+    outputs = [np.zeros((m, 7)) for _ in range(3)]
+    inputs = [np.ascontiguousarray(a) for a in (ref.q_d, ref.qd_d, ref.qdd_d)]
+    lib.t_resample_hermite5(ref.dt, len(ref), 7, *map(_ptr, inputs), h, m, *map(_ptr, outputs))
+    for ours, theirs, name in zip(outputs, expected, ("q_d", "qd_d", "qdd_d")):
+        error = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
+        print(f"hermite5 h={h:.6g} {name}: max |C - numpy| / max |numpy| = {error:.2e}")
+        assert error <= 1e-13, name
+
+
+# ---- other platforms ----
+
+@pytest.mark.parametrize("target", ["windows-x86_64", "macos-aarch64", "macos-x86_64"])
+def test_compiles_warning_free_for_other_platforms(tmp_path, target):
+    if not toolchain.available(target):
+        pytest.skip(f"no compiler for {target} (pip install ziglang)")
+    sources = _copy_sources(tmp_path / "src")
+    output = tmp_path / f"controller{toolchain.TARGETS[target].suffix}"
+    toolchain.compile_library(target, sources, LIBRARY_FILES, output)
+    assert output.stat().st_size > 0
