@@ -33,16 +33,12 @@ C_HOST_RECIPE = "\n".join([
     'export PYTHONPATH="$("$PY" -c \'import os, site; print(os.pathsep.join(site.getsitepackages()))\')"',
 ])
 
-SIMULINK = """% N trials of ilc_controller.fmu against iiwa14.fmu in Simulink, at a fixed step of 1 ms.
-% Both FMUs in the current folder; MATLAB started where the Python with numpy, scipy and casadi
-% is on PATH (Windows) or preloaded (Linux, see "What the host needs").
-N = 4;
+_SIMULINK = """% N trials of {fmu} against iiwa14.fmu in Simulink, at a fixed step of 1 ms.
+{host}N = 4;
 mdl = 'ilc_trials';
 new_system(mdl);
 set_param(mdl, 'SolverType', 'Fixed-step', 'FixedStep', '1e-3', 'StopTime', '9.8');
-% pythonfmu FMUs have crashed MATLAB on a second run in the same process (pythonfmu issue #222):
-set_param(mdl, 'DebugExecutionForFMUViaOutOfProcess', 'on');
-add_block('simulink_extras/FMU Import/FMU', [mdl '/controller'], 'FMUName', 'ilc_controller.fmu');
+{out_of_process}add_block('simulink_extras/FMU Import/FMU', [mdl '/controller'], 'FMUName', '{fmu}');
 add_block('simulink_extras/FMU Import/FMU', [mdl '/plant'], 'FMUName', 'iiwa14.fmu');
 % Ports follow the model descriptions: plant outputs q[1..7], qd[1..7] -> controller inputs 1..14,
 % controller outputs tau[1..7] (its first seven) -> plant inputs 1..7.
@@ -56,19 +52,33 @@ end
 for k = 0:N-1
     set_param([mdl '/controller'], 'trial', num2str(k));
     if k == 0, memory_in = ''; else, memory_in = sprintf('tau_ilc_%d.npy', k); end
-    set_param([mdl '/controller'], 'memory_in', ['''' memory_in '''']);
+    set_param([mdl '/controller'], 'memory_in', ['\'\'' memory_in '\'\'']);
     set_param([mdl '/controller'], 'memory_out', sprintf('''tau_ilc_%d.npy''', k + 1));
     sim(mdl);  % each run instantiates the FMU again; terminate writes tau_ilc_<k+1>.npy
 end"""
 
-MODELICA = """model IlcTrial "One trial of the imported controller around the imported arm"
+
+def simulink_script(fmu, python_host):
+    """The Simulink sketch for the controller FMU `fmu`; `python_host`: the FMU needs Python (pythonfmu)."""
+    host = ("% Both FMUs in the current folder; MATLAB started where the Python with numpy, scipy and casadi\n"
+            "% is on PATH (Windows) or preloaded (Linux, see \"What the host needs\").\n" if python_host
+            else "% Both FMUs in the current folder.\n")
+    out_of_process = ("% pythonfmu FMUs have crashed MATLAB on a second run in the same process "
+                      "(pythonfmu issue #222):\n"
+                      "set_param(mdl, 'DebugExecutionForFMUViaOutOfProcess', 'on');\n" if python_host else "")
+    return _SIMULINK.format(fmu=fmu, host=host, out_of_process=out_of_process)
+
+
+SIMULINK = simulink_script("ilc_controller.fmu", python_host=True)
+
+_MODELICA = """model IlcTrial "One trial of the imported controller around the imported arm"
   parameter Integer k = 0 "Trial index; simulate with k = 0, 1, 2, ...";
-  // Names as a tool's FMU import creates them (here: ilc_controller_fmu, iiwa14_fmu); adapt to yours.
-  ilc_controller_fmu controller(
+  // Names as a tool's FMU import creates them (here: {block}, iiwa14_fmu); adapt to yours.
+  {block} controller(
     trial = k,
     memory_in = if k == 0 then "" else "tau_ilc_" + String(k) + ".npy",
     memory_out = "tau_ilc_" + String(k + 1) + ".npy");
-  iiwa14_fmu plant(q0 = {...} "the reference's first row");
+  iiwa14_fmu plant(q0 = {{...}} "the reference's first row");
 equation
   connect(plant.q, controller.q);
   connect(plant.qd, controller.qd);
@@ -81,11 +91,42 @@ for k in 0:3 loop
 end for;"""
 
 
-def _pre(text):
+def modelica_model(model_identifier):
+    """The Modelica sketch for the controller FMU with this model identifier."""
+    return _MODELICA.format(block=f"{model_identifier}_fmu")
+
+
+MODELICA = modelica_model("ilc_controller")
+
+
+def pre(text):
     return f"<pre>{html.escape(text)}</pre>"
 
 
-def _variables(model_description):
+LAW_SECTION = f"""<h2>What the controller does</h2>
+<p>In trial k, at every sample n of the reference (q_d, qd_d, qdd_d), from the measurement (q, qd):</p>
+{pre(LAW)}
+<ul>
+<li><b>tau_id</b>, the feedforward from the controller's own model of the arm: recursive Newton&ndash;Euler
+inverse dynamics of the reference with the nominal parameters <code>nominal.*</code> (by default the
+Drake rigid-body set, without drive inertia or friction). It is computed once per trial, for the whole
+reference.</li>
+<li><b>tau_fb</b>, PD feedback with per-joint gains <b>Kp</b> (<code>Kp[i]</code>, N.m/rad) and
+<b>Kd</b> (<code>Kd[i]</code>, N.m.s/rad).</li>
+<li><b>tau_ilc</b>, the learned feedforward: zero in trial 0; in trial k the array the previous trial
+wrote, tau_ilc + <b>gamma</b> tau_fb at every sample (<code>gamma</code>, times
+<code>gamma_weight[i]</code> per joint, 1 by default). What the model gets wrong and repeats from trial
+to trial (missing drive inertia, friction, a payload, an initial offset) moves from the feedback into
+tau_ilc; what differs between trials (noise, a shaking base) cannot be learned.</li>
+<li>Options, off by default: <code>q_filter_cutoff</code> (Hz) low-pass filters the update forwards and
+backwards (a zero-phase Q-filter, against noise piling up over trials); <code>tau_saturation</code>
+clips tau at &plusmn;<code>tau_max[i]</code> and does not learn where it clipped.</li>
+</ul>
+<p>Outputs for inspection: <code>tau_id</code>, <code>tau_fb</code>, <code>tau_ilc</code> and the
+tracking error <code>e</code> = q_d &minus; q of the sample computed last.</p>"""
+
+
+def variables_table(model_description):
     """The variable table; the 99 nominal.* parameters folded away under their own heading."""
     rows, nominal = [], []
     for v in ElementTree.fromstring(model_description).iter("ScalarVariable"):
@@ -114,27 +155,7 @@ It is the controller of <i>Feedforward Enhancement through Iterative Learning Co
 Manipulator</i> (Liu, Wang, Li, Ratchev), written in Python (numpy) and packed with pythonfmu: it
 needs a Python installation on the machine that runs it (see <a href="#host">What the host needs</a>).</p>
 
-<h2>What the controller does</h2>
-<p>In trial k, at every sample n of the reference (q_d, qd_d, qdd_d), from the measurement (q, qd):</p>
-{_pre(LAW)}
-<ul>
-<li><b>tau_id</b>, the feedforward from the controller's own model of the arm: recursive Newton&ndash;Euler
-inverse dynamics of the reference with the nominal parameters <code>nominal.*</code> (by default the
-Drake rigid-body set, without drive inertia or friction). It is computed once per trial, for the whole
-reference.</li>
-<li><b>tau_fb</b>, PD feedback with per-joint gains <b>Kp</b> (<code>Kp[i]</code>, N.m/rad) and
-<b>Kd</b> (<code>Kd[i]</code>, N.m.s/rad).</li>
-<li><b>tau_ilc</b>, the learned feedforward: zero in trial 0; in trial k the array the previous trial
-wrote, tau_ilc + <b>gamma</b> tau_fb at every sample (<code>gamma</code>, times
-<code>gamma_weight[i]</code> per joint, 1 by default). What the model gets wrong and repeats from trial
-to trial (missing drive inertia, friction, a payload, an initial offset) moves from the feedback into
-tau_ilc; what differs between trials (noise, a shaking base) cannot be learned.</li>
-<li>Options, off by default: <code>q_filter_cutoff</code> (Hz) low-pass filters the update forwards and
-backwards (a zero-phase Q-filter, against noise piling up over trials); <code>tau_saturation</code>
-clips tau at &plusmn;<code>tau_max[i]</code> and does not learn where it clipped.</li>
-</ul>
-<p>Outputs for inspection: <code>tau_id</code>, <code>tau_fb</code>, <code>tau_ilc</code> and the
-tracking error <code>e</code> = q_d &minus; q of the sample computed last.</p>
+{LAW_SECTION}
 
 <h2>Time, steps and the reference</h2>
 <ul>
@@ -198,7 +219,7 @@ Python is installed. Some importers refuse such FMUs, PyFMI for one (reported, {
 <li>Linux hosts that are not Python (fmusim, the FMU Compliance Checker, Simulink, Modelica tools): the
 binary does not link libpython; start the host with, from the Python that has the packages (built
 as a shared library),
-{_pre(C_HOST_RECIPE)}
+{pre(C_HOST_RECIPE)}
 {tested} in fmusim (ten full trials, exit status 0 each).</li>
 <li>Windows: <code>binaries/win64</code> is pythonfmu's, with Python on <code>PATH</code>: {untested.lower()}.
 macOS: no binary.</li>
@@ -209,20 +230,20 @@ macOS: no binary.</li>
 <p>This script (<code>documentation/run_trials.py</code> in the FMU; a test of this project runs that
 very file) closes the loop on the arm FMU <code>iiwa14.fmu</code> of the same project and prints the
 error of each trial: <code>python run_trials.py ilc_controller.fmu iiwa14.fmu 4 0.001</code>.</p>
-{_pre(RUN_TRIALS.read_text())}
+{pre(RUN_TRIALS.read_text())}
 <h3>Simulink &mdash; {untested} (no MATLAB here)</h3>
 <p>With the FMU Import block; each <code>sim</code> is one trial. Block parameter names and port numbers
 can differ between releases: check them in the block dialog. pythonfmu FMUs are reported to fail to
 load when Python is not on <code>PATH</code> (pythonfmu issue #110).</p>
-{_pre(SIMULINK)}
+{pre(SIMULINK)}
 <h3>A Modelica tool &mdash; {untested}</h3>
 <p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
 them in a small model and simulate it once per trial with the trial index as a parameter. The names of
 the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
-{_pre(MODELICA)}
+{pre(MODELICA)}
 
 <h2>Variables</h2>
-{_variables(model_description)}"""
+{variables_table(model_description)}"""
     return (
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"/><title>ilc_controller</title>\n"
         f"<style>\n{STYLE}\n</style></head><body>\n{body}\n</body></html>\n"

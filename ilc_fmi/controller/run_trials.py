@@ -1,4 +1,5 @@
-"""N trials of ilc_controller.fmu controlling the arm iiwa14.fmu, in fmpy.
+"""N trials of the learning controller FMU (ilc_controller.fmu or ilc_controller_native.fmu) controlling the
+arm iiwa14.fmu, in fmpy.
 
     python run_trials.py ilc_controller.fmu iiwa14.fmu [trials] [step]
 

@@ -124,21 +124,22 @@ def generate_sources(edition: Edition = EDITIONS["2.0"], platforms=None) -> dict
 
 
 def compile_binaries(edition: Edition, sources_dir: Path, platforms, cache_dir: Path,
-                     progress=_progress) -> dict[str, bytes]:
-    """{archive path: bytes} of the binaries for the given platforms, built from sources_dir."""
+                     progress=_progress, sources=None, name=MODEL_IDENTIFIER) -> dict[str, bytes]:
+    """{archive path: bytes} of the binaries `name` for the given platforms, built from `sources` in
+    sources_dir (default: the plant's source files of the edition)."""
+    sources = edition.source_files if sources is None else sources
     binaries = {}
     for platform in platforms:
         slices = []
         for target in edition.platforms[platform]:
             progress(f"compiling for {platform} ({target})")
             try:
-                slices.append(toolchain.library(target, sources_dir, edition.source_files, cache_dir,
-                                                MODEL_IDENTIFIER))
+                slices.append(toolchain.library(target, sources_dir, sources, cache_dir, name))
             except toolchain.ToolchainError as error:
                 raise PlantBuildError(str(error)) from error
         suffix = toolchain.TARGETS[edition.platforms[platform][0]].suffix
         data = slices[0] if len(slices) == 1 else toolchain.universal_binary(slices)
-        binaries[f"binaries/{platform}/{MODEL_IDENTIFIER}{suffix}"] = data
+        binaries[f"binaries/{platform}/{name}{suffix}"] = data
     return binaries
 
 

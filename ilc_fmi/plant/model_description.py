@@ -16,6 +16,8 @@ DESCRIPTION = (
 
 
 def _number(value) -> str:
+    if isinstance(value, str):
+        return value
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
@@ -54,7 +56,8 @@ def _structure(variables: tuple[Variable, ...]) -> etree._Element:
     return structure
 
 
-def _scalar_variable(v: Variable, names: dict[str, int]) -> etree._Element:
+def scalar_variable(v: Variable, names: dict[str, int]) -> etree._Element:
+    """The <ScalarVariable> of v; `names` gives the index of each variable (for derivative=)."""
     attributes = {"name": v.name, "valueReference": str(v.vr), "description": v.description,
                   "causality": v.causality, "variability": v.variability}
     if v.initial and v.causality not in ("input", "independent"):
@@ -133,6 +136,6 @@ def model_description_xml(guid: str, source_files) -> bytes:
     model_variables_element = etree.SubElement(root, "ModelVariables")
     names = {v.name: i for i, v in enumerate(variables, start=1)}
     for v in variables:
-        model_variables_element.append(_scalar_variable(v, names))
+        model_variables_element.append(scalar_variable(v, names))
     root.append(_structure(variables))
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)

@@ -1,0 +1,41 @@
+/* The learning controller's side of the model interface (model.h): its variables and its model data. */
+#ifndef CONFIG_H
+#define CONFIG_H
+
+#include <stddef.h>
+
+#include "law.h"
+#include "reference_csv.h"
+#include "variables.h" /* generated: value references, sizes, GUID */
+
+#define MODEL_EXCHANGE_SUPPORTED 0
+#define FMU_STATE_SUPPORTED 0 /* the model data own heap memory */
+
+/* As in ilc_fmi/controller/slave.py: masters with integer clocks round the step (libcosim steps whole
+   nanoseconds), both stay far below half a sample. */
+#define STEP_TOLERANCE 1e-5 /* relative, on the communication step size */
+#define GRID_TOLERANCE 0.05 /* in samples, on the communication point */
+
+typedef struct {
+    double time;
+    /* The variables. */
+    double signals[N_SIGNALS][N_JOINTS]; /* q, qd, tau, tau_id, tau_fb, tau_ilc, e: vr = N_JOINTS * row + joint */
+    double Kp[N_JOINTS], Kd[N_JOINTS], gamma, gamma_weight[N_JOINTS], q_filter_cutoff, tau_max[N_JOINTS];
+    double p_nominal[N_P]; /* nominal.*, in the order of ilc_fmi.robot.parameters.PARAMETERS */
+    int learning_shift, tau_saturation, trial;
+    char *strings[N_STRING_VR]; /* reference, memory_in, memory_out: the instance's own copies */
+    /* What the instance keeps, from instantiation on. */
+    char *resources; /* the resources folder, with a trailing '/'; NULL when the host gave none */
+    /* From the end of initialization on; released by a reset. */
+    int initialized;          /* parameters are fixed */
+    Gains gains;
+    Reference ref;
+    double *ref_tau_id;       /* tau_id on the reference's samples */
+    double *memory_in;        /* tau_ilc as read from memory_in, memory_rows x 7; NULL in trial 0 */
+    size_t memory_rows;
+    double *grid_q_d, *grid_qd_d, *grid_tau_id; /* the reference resampled onto another step's grid */
+    Trial trial_data;         /* the trial on its grid */
+    int grid_fixed;           /* the first step has fixed the grid */
+} ModelData;
+
+#endif

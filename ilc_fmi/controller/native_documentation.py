@@ -1,0 +1,109 @@
+"""documentation/index.html of ilc_controller_native.fmu: what the controller does and how to run its trials,
+for a user who may never see this repository. The law, the variable table, the fmpy example and the
+Simulink and Modelica sketches are those of the Python-backed FMU's page (`documentation`), for this FMU."""
+
+from .documentation import LAW_SECTION, RUN_TRIALS, STYLE, modelica_model, pre, simulink_script, variables_table
+from .native_variables import MODEL_IDENTIFIER
+
+FMU_NAME = f"{MODEL_IDENTIFIER}.fmu"
+PLATFORM_NAMES = {"linux64": "Linux x86-64", "win64": "Windows x86-64",
+                  "darwin64": "macOS (one universal binary for x86-64 and arm64)"}
+
+
+def index_html(model_description, dt, duration, platforms):
+    """The page, from the FMU's modelDescription.xml (bytes), its reference's period and length and the
+    platforms it has binaries for."""
+    samples = round(duration / dt) + 1
+    tested = '<span class="tested">Tested</span>'
+    untested = '<span class="untested">Not tested</span>'
+    binaries = "".join(f"<li><code>binaries/{p}</code>: {PLATFORM_NAMES[p]}</li>" for p in platforms)
+    body = f"""<h1>{MODEL_IDENTIFIER} &mdash; learning feedforward controller for the KUKA LBR iiwa 14</h1>
+<p>An FMI 2.0 Co-Simulation FMU that makes the 7-joint arm follow a joint trajectory better from one
+trial to the next. It measures the arm (inputs <code>q</code>, <code>qd</code>) and commands joint
+torques (output <code>tau</code>), and it hands what it learned in one trial to the next in a file.
+It is the controller of <i>Feedforward Enhancement through Iterative Learning Control for Robotic
+Manipulator</i> (Liu, Wang, Li, Ratchev), compiled from C: the host needs nothing but this FMU. It has the
+variables, the behaviour and the messages of the Python-backed <code>ilc_controller.fmu</code> of the same
+project, whose outputs and learning memories it reproduces to rounding.</p>
+
+{LAW_SECTION}
+
+<h2>Time, steps and the reference</h2>
+<ul>
+<li>The reference is <code>resources/reference.csv</code> in the FMU ({samples} samples, {duration:g} s,
+every {dt!r} s), or the CSV file named by the parameter <code>reference</code> (header
+<code>time,q_d[1],...,q_d[7],qd_d[1],...,qdd_d[7]</code>, SI units, equally spaced from 0).</li>
+<li>Each <code>fmi2DoStep(t_n, h)</code> computes sample n from the inputs set before it (the
+measurement at t_n) and sets the outputs, which the arm applies during the next interval: one sample
+of computation delay, like a real sampled controller. Leaving initialization mode computes sample 0,
+so the first interval has a torque; <code>fmi2Terminate</code> computes the last sample if no step
+did.</li>
+<li><b>Any fixed communication step h.</b> The first <code>fmi2DoStep</code> (at t = 0) fixes h for
+the trial. On another h than the reference's period the reference is resampled onto t_n = n h from a
+quintic Hermite spline through its q_d, qd_d and qdd_d, so that the resampled qd_d and qdd_d are the
+exact derivatives of the resampled q_d, and tau_id is computed on that grid. The learning memory is on
+the trial's grid.</li>
+<li>A step of another size than the first (beyond 1e-5 relative), a point off the grid n h or beyond
+the reference is refused with <code>fmi2Error</code> and the reason logged, for example
+<code>communication step 0.002 s differs from this trial's fixed step 0.001 s, set by its first step:
+the controller needs one fixed communication step per trial</code>; <code>fmi2Reset</code> starts
+again.</li>
+<li>The FMU does not handle variable communication steps
+(<code>canHandleVariableCommunicationStepSize="false"</code>) and does not save states
+(<code>canGetAndSetFMUstate="false"</code>: <code>fmi2GetFMUstate</code> returns <code>fmi2Error</code>).</li>
+</ul>
+
+<h2>The trial loop, step by step</h2>
+<ol>
+<li>Instantiate the FMU (with logging on, so that its error messages reach you).</li>
+<li>Trial k = 0, 1, 2, &hellip;: <code>fmi2SetupExperiment</code>, <code>fmi2EnterInitializationMode</code>;
+set the parameters: <code>trial</code> = k; <code>memory_in</code> = the file trial k &minus; 1 wrote
+(ignored in trial 0, which learns from nothing); <code>memory_out</code> = the file for trial k + 1
+(empty: none is written); gains and options if not the defaults; the inputs q, qd from the arm at
+t = 0. Parameters are read when initialization mode ends and cannot be set after it.</li>
+<li><code>fmi2ExitInitializationMode</code>: the reference, tau_id and the memory are loaded (a wrong
+parameter or file ends the call with <code>fmi2Error</code> and a one-line message naming it), sample 0
+is computed; pass <code>tau</code> to the arm.</li>
+<li>For n = 0 &hellip; N &minus; 2: <code>fmi2DoStep(n h, h)</code>, pass the outputs to the arm and the
+arm's q, qd at t_n+1 to the inputs.</li>
+<li><code>fmi2Terminate</code>: computes the last sample and writes <code>memory_out</code> (only when
+every sample was computed, atomically: a run stopped half-way leaves the previous memory intact).</li>
+<li><code>fmi2Reset</code> (every variable back to its start value) or a new instance, then the next trial.</li>
+</ol>
+<p>The learning memory is a NumPy <code>.npy</code> file, float64, shape (N, 7): row n is tau_ilc in
+N.m at sample n of the trial's grid, column i is joint i + 1 (<code>numpy.load</code> reads it).
+A memory from another step size has another N and is refused at the first step, with a message
+naming both grids: start again from trial 0 with the new step.</p>
+
+<h2 id="host">What the host needs</h2>
+<p>Nothing but the FMU: no Python, no other library (<code>needsExecutionTool="false"</code>). It holds</p>
+<ul>{binaries}</ul>
+<p>and its C sources (<code>sources/</code>, C99, listed in the model description) for any other platform:
+compile the files of <code>SourceFiles</code> with <code>-I sources</code> into a shared library named
+<code>{MODEL_IDENTIFIER}</code>. Paths (<code>reference</code>, <code>memory_in</code>,
+<code>memory_out</code>) are absolute or relative to the host's working directory; only regular files
+are read, and memories are replaced atomically.</p>
+
+<h2>Running N trials</h2>
+<h3>fmpy &mdash; {tested}</h3>
+<p>This script (<code>documentation/run_trials.py</code> in the FMU, the one the Python-backed FMU ships)
+closes the loop on the arm FMU <code>iiwa14.fmu</code> of the same project and prints the error of each
+trial: <code>python run_trials.py {FMU_NAME} iiwa14.fmu 4 0.001</code>.</p>
+{pre(RUN_TRIALS.read_text())}
+<p>Reference-FMUs <code>fmusim</code> runs a trial from an input file of q and qd: {tested}.</p>
+<h3>Simulink &mdash; {untested} (no MATLAB here)</h3>
+<p>With the FMU Import block; each <code>sim</code> is one trial. Block parameter names and port numbers
+can differ between releases: check them in the block dialog.</p>
+{pre(simulink_script(FMU_NAME, python_host=False))}
+<h3>A Modelica tool &mdash; {untested}</h3>
+<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
+them in a small model and simulate it once per trial with the trial index as a parameter. The names of
+the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
+{pre(modelica_model(MODEL_IDENTIFIER))}
+
+<h2>Variables</h2>
+{variables_table(model_description)}"""
+    return (
+        f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"/><title>{MODEL_IDENTIFIER}</title>\n"
+        f"<style>\n{STYLE}\n</style></head><body>\n{body}\n</body></html>\n"
+    ).encode()

@@ -1,0 +1,105 @@
+"""The variables of `ilc_controller_native.fmu`: the one table from which its modelDescription.xml and its C
+variable tables are generated.
+
+Names, types, value references, causalities, start values, bounds, units and descriptions are those the
+Python-backed controller (`slave.py`) registers, so that a host can swap one FMU for the other; a test
+compares the two model descriptions.
+"""
+
+from functools import cache
+
+from ..plant.variables import Variable
+from ..robot.data import N_JOINTS, load_robot
+from ..robot.parameters import PARAMETERS, parameter_vector
+from . import law
+
+MODEL_IDENTIFIER = "ilc_controller_native"
+NOMINAL_SET = "drake"  # the nominal parameters' start values, as in the Python-backed FMU
+
+# The inputs and outputs, in the order of their value references (7 each from 0 on).
+SIGNALS = (
+    ("q", "rad", "input", "Measured joint position"),
+    ("qd", "rad/s", "input", "Measured joint velocity"),
+    ("tau", "N.m", "output", "Joint torque command tau = tau_ilc + tau_id + tau_fb"),
+    ("tau_id", "N.m", "output", "Nominal inverse dynamics torque tau_id"),
+    ("tau_fb", "N.m", "output", "PD feedback torque tau_fb = Kp e + Kd de"),
+    ("tau_ilc", "N.m", "output", "Learned feedforward torque tau_ilc"),
+    ("e", "rad", "output", "Tracking error e = q_d - q"),
+)
+
+# Units the model description declares, as SI base-unit exponents (FMI 2.0 BaseUnit).
+BASE_UNITS = {
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "kg": {"kg": 1},
+    "m": {"m": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "m/s2": {"m": 1, "s": -2},
+    "rad/s2": {"rad": 1, "s": -2},
+    "Hz": {"s": -1},
+    "1": {},
+}
+
+_PATH = " (absolute, or relative to the host's working directory)"
+
+
+def _vector(stem, vr, unit, text, causality="parameter", start=0.0, minimum=None, suffix=""):
+    fields = {
+        "input": dict(variability="continuous"),
+        "output": dict(variability="continuous", initial="exact"),
+        "parameter": dict(variability="fixed"),
+    }[causality]
+    starts = start if isinstance(start, (list, tuple)) else [start] * N_JOINTS
+    return [
+        Variable(name=f"{stem}[{i + 1}]", vr=vr + i, type="Real", causality=causality,
+                 description=f"{text} of joint {i + 1}{suffix}", start=float(starts[i]), unit=unit, min=minimum,
+                 **fields)
+        for i in range(N_JOINTS)
+    ]
+
+
+def _parameter(name, vr, type_name, description, start, unit=None, minimum=None):
+    return Variable(name=name, vr=vr, type=type_name, causality="parameter", variability="fixed",
+                    description=description, start=start, unit=unit, min=minimum)
+
+
+@cache
+def model_variables() -> tuple[Variable, ...]:
+    """All variables, in the order (and with the value references) of the Python-backed FMU."""
+    variables = []
+    for k, (stem, unit, causality, text) in enumerate(SIGNALS):
+        variables += _vector(stem, N_JOINTS * k, unit, text, causality)
+    vr = N_JOINTS * len(SIGNALS)
+    variables += _vector("Kp", vr, "N.m/rad", "Proportional gain", start=list(law.DEFAULT_KP), minimum=0.0)
+    variables += _vector("Kd", vr + 7, "N.m.s/rad", "Derivative gain", start=list(law.DEFAULT_KD), minimum=0.0)
+    variables.append(_parameter("gamma", vr + 14, "Real", "Learning gain gamma (eq. 6), >= 0", law.DEFAULT_GAMMA,
+                                "1", 0.0))
+    variables += _vector("gamma_weight", vr + 15, "1", "Weight of gamma", start=1.0, minimum=0.0,
+                         suffix=" (default 1)")
+    variables.append(_parameter("q_filter_cutoff", vr + 22, "Real",
+                                "Cut-off of the zero-phase Q-filter on the update, 0 = off", 0.0, "Hz", 0.0))
+    variables.append(_parameter(
+        "learning_shift", vr + 23, "Integer", "Delay-aware update: tau_ilc[n] learns from tau_fb[n + "
+        "learning_shift] (samples; 2 = the loop's delay, 0 = eq. 6 as printed)", law.DEFAULT_LEARNING_SHIFT))
+    variables.append(_parameter("tau_saturation", vr + 24, "Boolean",
+                                "Clip tau at +-tau_max and learn only where it did not clip", False))
+    variables += _vector("tau_max", vr + 25, "N.m", "Torque limit", start=load_robot().tau_max.tolist(), minimum=0.0,
+                         suffix=" (datasheet); tau_ilc always stays within it")
+    vr += 32
+    variables += [
+        _parameter("reference", vr, "String",
+                   "Reference CSV file" + _PATH + "; empty = the reference bundled in the FMU", ""),
+        _parameter("memory_in", vr + 1, "String",
+                   "Learning memory (.npy, tau_ilc) this trial reads" + _PATH + "; unused in trial 0", ""),
+        _parameter("memory_out", vr + 2, "String",
+                   "Learning memory (.npy) written when the trial terminates" + _PATH + "; empty = none", ""),
+        _parameter("trial", vr + 3, "Integer", "Trial index; 0 = first trial, tau_ilc = 0", 0),
+    ]
+    vr += 4
+    for k, (p, start) in enumerate(zip(PARAMETERS, parameter_vector(NOMINAL_SET))):
+        description = f"Controller's nominal model: {p.description}"
+        variables.append(_parameter(f"nominal.{p.name}", vr + k, "Real", description, float(start), p.unit))
+    return tuple(variables)
