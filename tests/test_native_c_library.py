@@ -637,3 +637,26 @@ def test_compiles_warning_free_for_other_platforms(tmp_path, target):
     output = tmp_path / f"controller{toolchain.TARGETS[target].suffix}"
     toolchain.compile_library(target, sources, LIBRARY_FILES, output)
     assert output.stat().st_size > 0
+
+
+def test_concurrent_writers_and_readers_share_no_state(lib, tmp_path):
+    """ctypes releases the GIL: threads write one memory and read it back at once, as FMU instances may."""
+    path = tmp_path / "tau_ilc.npy"
+    memory.write_memory(path, np.zeros((50, 7)))
+    failures = []
+
+    def work(seed):
+        for k in range(20):
+            value = float(seed * 100 + k)
+            result, msg = c_write_memory(lib, path, np.full((50, 7), value))
+            back, read_msg = c_read_memory(lib, path, 50)
+            if result != 0 or back is None or np.unique(back).size != 1:
+                failures.append((msg, read_msg))
+
+    threads = [threading.Thread(target=work, args=(seed,)) for seed in range(6)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(30)
+    assert not failures
+    assert [p.name for p in tmp_path.iterdir()] == ["tau_ilc.npy"]

@@ -240,6 +240,8 @@ int files_read_regular(const char *path, size_t max_bytes, char **data, size_t *
         set_msg(msg, msg_size, text);
         goto fail;
     }
+    if (max_bytes > (size_t)-1 / 2) /* keeps max_bytes + 2 below */
+        max_bytes = (size_t)-1 / 2;
     /* Room for the size fstat gave, one more byte to see a file that grew, and the final NUL. */
     capacity = (size_t)file_size + 2;
     buffer = (char *)malloc(capacity);
@@ -259,7 +261,7 @@ int files_read_regular(const char *path, size_t max_bytes, char **data, size_t *
         if (filled + 1 == capacity) { /* grew while we read: keep reading up to max_bytes + 1 */
             size_t larger = capacity + (capacity >> 1) + 64;
             char *grown;
-            if (larger > max_bytes + 2 || larger < capacity)
+            if (larger > max_bytes + 2)
                 larger = max_bytes + 2;
             grown = (char *)realloc(buffer, larger);
             if (grown == NULL) {

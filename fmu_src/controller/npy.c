@@ -326,7 +326,7 @@ int npy_read_memory(const char *path, size_t max_rows, double **tau_ilc, size_t 
     *tau_ilc = NULL;
     *n_rows = 0;
     max_bytes = max_rows > ((size_t)-1 - NPY_MAX_HEADER_BYTES) / NPY_ROW_BYTES
-                    ? (size_t)-1 - 1
+                    ? (size_t)-1 / 2
                     : NPY_MAX_HEADER_BYTES + NPY_ROW_BYTES * max_rows;
     if (files_read_regular(path, max_bytes, &data, &size, &not_found, reason, sizeof reason) != 0) {
         if (not_found)
