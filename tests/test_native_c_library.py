@@ -606,8 +606,10 @@ def test_grid_count_is_len_of_resample_grid(lib):
     cases += [(k * h, h) for k in (1, 7, 100, 9664) for h in (1e-3, 0.1, DT, 1.0 / 3.0)]
     cases += [(k * h * (1.0 - f), h) for k in (10, 9664) for h in (1e-3, DT) for f in (0.9e-6 / k, 1.1e-6 / k)]
     cases += [(float(d), float(h)) for d, h in zip(rng.uniform(0, 20, 200), rng.uniform(1e-4, 0.05, 200))]
+    cases += [(-1e-3, 1e-3), (-0.5, 1e-3), (-1e-10, 1e-3)]
     for duration, h in cases:
         assert lib.t_resample_grid_count(duration, h) == len(resample.grid(duration, h)), (duration, h)
+    assert lib.t_resample_grid_count(1.0, 0.0) == 0 and lib.t_resample_grid_count(np.nan, 1e-3) == 0
 
 
 @pytest.mark.parametrize("h", [1e-3, 5e-4, 2e-3, DT * 1.5])
@@ -660,3 +662,17 @@ def test_concurrent_writers_and_readers_share_no_state(lib, tmp_path):
         thread.join(30)
     assert not failures
     assert [p.name for p in tmp_path.iterdir()] == ["tau_ilc.npy"]
+
+
+def test_hermite5_clamps_times_beyond_the_reference_and_holds_a_single_sample(lib):
+    rng = np.random.default_rng(11)
+    q, qd, qdd = (np.ascontiguousarray(rng.normal(size=(50, 3))) for _ in range(3))
+    dt, h, m = 0.01, 0.0137, 45  # the last points lie beyond t = 0.49
+    expected = resample.hermite5(dt, q, qd, qdd, np.arange(m) * h)
+    outputs = [np.zeros((m, 3)) for _ in range(3)]
+    lib.t_resample_hermite5(dt, 50, 3, _ptr(q), _ptr(qd), _ptr(qdd), h, m, *map(_ptr, outputs))
+    for ours, theirs in zip(outputs, expected):
+        np.testing.assert_allclose(ours, theirs, rtol=1e-13, atol=1e-13 * np.max(np.abs(theirs)))
+    lib.t_resample_hermite5(dt, 1, 3, _ptr(q), _ptr(qd), _ptr(qdd), h, m, *map(_ptr, outputs))
+    for ours, held in zip(outputs, (q, qd, qdd)):
+        assert np.all(ours == held[0])

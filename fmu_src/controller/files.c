@@ -25,6 +25,13 @@
 #include <unistd.h>
 #endif
 
+/* Descriptors are not inherited by programs the host starts (as Python's os.open). */
+#ifdef O_CLOEXEC
+#define OPEN_CLOEXEC O_CLOEXEC
+#else
+#define OPEN_CLOEXEC 0
+#endif
+
 /* Longest reason kept from the operating system. */
 #define REASON_SIZE 128
 
@@ -118,7 +125,7 @@ static int open_for_reading(const char *path, char *msg, size_t msg_size, int *e
         *error = 0;
         return -1;
     }
-    fd = _wopen(wide, _O_RDONLY | _O_BINARY);
+    fd = _wopen(wide, _O_RDONLY | _O_BINARY | _O_NOINHERIT);
     *error = errno;
     free(wide);
     return fd;
@@ -135,7 +142,7 @@ static long read_some(int fd, char *buffer, size_t count)
 static int open_for_reading(const char *path, char *msg, size_t msg_size, int *error)
 {
     /* O_NONBLOCK: opening a FIFO without a writer returns at once instead of waiting for one. */
-    int fd = open(path, O_RDONLY | O_NONBLOCK);
+    int fd = open(path, O_RDONLY | O_NONBLOCK | OPEN_CLOEXEC);
     (void)msg;
     (void)msg_size;
     *error = errno;
@@ -387,11 +394,22 @@ int files_write_atomically(const char *path, const void *data, size_t size, char
     if (target == NULL)
         return -1;
     attributes = GetFileAttributesW(target);
-    if (attributes != INVALID_FILE_ATTRIBUTES) {
-        const char *kind = (attributes & FILE_ATTRIBUTE_REPARSE_POINT) ? "symbolic link"
-                           : (attributes & FILE_ATTRIBUTE_DIRECTORY)   ? "directory"
-                           : (attributes & FILE_ATTRIBUTE_DEVICE)      ? "character device"
-                                                                       : NULL;
+    {
+        const char *kind = NULL;
+        /* Devices (NUL, CON, COM1) and pipes show as such only to GetFileType on an open handle; the
+         * handle opens the link itself, not its target, and with no access rights. */
+        HANDLE handle = CreateFileW(target, 0, FILE_SHARE_READ | FILE_SHARE_WRITE | FILE_SHARE_DELETE, NULL,
+                                    OPEN_EXISTING, FILE_FLAG_OPEN_REPARSE_POINT | FILE_FLAG_BACKUP_SEMANTICS, NULL);
+        if (attributes != INVALID_FILE_ATTRIBUTES && (attributes & FILE_ATTRIBUTE_REPARSE_POINT))
+            kind = "symbolic link";
+        else if (attributes != INVALID_FILE_ATTRIBUTES && (attributes & FILE_ATTRIBUTE_DIRECTORY))
+            kind = "directory";
+        else if (handle != INVALID_HANDLE_VALUE && GetFileType(handle) == FILE_TYPE_CHAR)
+            kind = "character device";
+        else if (handle != INVALID_HANDLE_VALUE && GetFileType(handle) == FILE_TYPE_PIPE)
+            kind = "FIFO";
+        if (handle != INVALID_HANDLE_VALUE)
+            CloseHandle(handle);
         if (kind != NULL) {
             char text[96];
             snprintf(text, sizeof text, "is a %s, not a regular file: not replaced", kind);
@@ -412,7 +430,7 @@ int files_write_atomically(const char *path, const void *data, size_t size, char
         tmp_wide = wide_path(tmp, msg, msg_size);
         if (tmp_wide == NULL)
             goto fail;
-        fd = _wopen(tmp_wide, _O_WRONLY | _O_CREAT | _O_EXCL | _O_BINARY, _S_IREAD | _S_IWRITE);
+        fd = _wopen(tmp_wide, _O_WRONLY | _O_CREAT | _O_EXCL | _O_BINARY | _O_NOINHERIT, _S_IREAD | _S_IWRITE);
         if (fd >= 0 || errno != EEXIST)
             break;
     }
@@ -475,7 +493,7 @@ static int sync_directory(const char *path)
         memcpy(directory, path, length);
         directory[length] = '\0';
     }
-    fd = open(directory, O_RDONLY);
+    fd = open(directory, O_RDONLY | OPEN_CLOEXEC);
     error = errno;
     free(directory);
     if (fd < 0) {
@@ -516,7 +534,7 @@ int files_write_atomically(const char *path, const void *data, size_t size, char
             return -1;
         }
         /* O_EXCL never follows a link; 0666 lets the umask decide the permissions. */
-        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
+        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | OPEN_CLOEXEC, 0666);
         if (fd >= 0 || errno != EEXIST)
             break;
     }

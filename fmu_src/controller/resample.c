@@ -18,10 +18,8 @@ static const double BASIS[6][6] = {
 size_t resample_grid_count(double duration, double h)
 {
     double last = floor(duration / h + RESAMPLE_GRID_END_TOLERANCE);
-    if (!(last >= 0.0)) /* also NaN */
-        return 1;
-    if (last >= (double)((size_t)-1 / 2))
-        return (size_t)-1 / 2;
+    if (!(last >= 0.0) || last >= (double)((size_t)-1 / 2)) /* a negative duration, NaN, h = 0 */
+        return 0;
     return (size_t)last + 1;
 }
 
@@ -43,6 +41,15 @@ void resample_hermite5(double dt, size_t n, size_t columns, const double *q, con
 {
     double dt2 = dt * dt;
     size_t j, c;
+    if (n < 2) { /* no interval to interpolate on: hold the one sample, if any */
+        for (j = 0; j < m && n == 1; j++)
+            for (c = 0; c < columns; c++) {
+                q_out[j * columns + c] = q[c];
+                qd_out[j * columns + c] = qd[c];
+                qdd_out[j * columns + c] = qdd[c];
+            }
+        return;
+    }
     for (j = 0; j < m; j++) {
         double x = (double)j * h / dt, s, powers[6], d_powers[6], dd_powers[6], w[6], dw[6], ddw[6];
         size_t i;

@@ -13,10 +13,12 @@
 #define resample_grid_count INTERNAL_NAME(resample_grid_count)
 #define resample_hermite5 INTERNAL_NAME(resample_hermite5)
 
-/* How many points m h, m = 0, 1, ..., cover [0, duration] (resample.grid). */
+/* How many points m h, m = 0, 1, ..., cover [0, duration] (len(resample.grid)): the last one counts when it
+ * lies within 1e-6 h beyond duration. 0 for a negative duration or when duration / h is not finite. */
 size_t resample_grid_count(double duration, double h);
 
-/* q, qd, qdd: n x columns row-major, sampled every dt from 0; writes m x columns arrays at t_j = j h. */
+/* q, qd, qdd: n x columns row-major, sampled every dt from 0 (n >= 2; a single sample is held); writes
+ * m x columns arrays at t_j = j h, times beyond the last sample clamped to it as resample.hermite5 does. */
 void resample_hermite5(double dt, size_t n, size_t columns, const double *q, const double *qd, const double *qdd,
                        double h, size_t m, double *q_out, double *qd_out, double *qdd_out);
 
