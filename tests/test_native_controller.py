@@ -1,0 +1,328 @@
+"""ilc_controller_native.fmu against ilc_controller.fmu: the same variables, the same outputs sample by sample
+and the same learning memories over several trials, the same messages; a valid FMU that runs without Python
+in fmusim, resets, refuses FMU states, builds cached and reproducibly."""
+
+import subprocess
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomllib
+from fmi_hosts import host_tool
+from fmpy import extract, read_csv, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2OK
+from fmpy.validation import validate_fmu
+
+from ilc_fmi.controller.native_build import build_native_controller_fmu
+from ilc_fmi.fmu_log import fmu_log
+from ilc_fmi.reference_file import Reference, read_reference, write_reference
+from ilc_fmi.robot.parameters import PARAMETERS, parameter_vector
+
+ROOT = Path(__file__).resolve().parents[1]
+TAU_TOLERANCE = 1e-9  # N.m
+E_TOLERANCE = 1e-12  # rad
+JOINTS = range(1, 8)
+OUTPUTS = ("tau", "tau_id", "tau_fb", "tau_ilc", "e")
+
+
+@pytest.fixture(scope="module")
+def native_fmu(build_dir, controller_reference, tmp_path_factory):
+    return build_native_controller_fmu(build_dir / "native", controller_reference, progress=lambda message: None,
+                                       cache_dir=tmp_path_factory.mktemp("native_libraries"))
+
+
+@pytest.fixture(scope="module")
+def paper_step_reference(controller_reference, tmp_path_factory):
+    """The session's reference sampled every 9.8 / 9664 s (the paper's period, as the ellipse): on it a 1 ms and a
+    2 ms host step both resample."""
+    ref = read_reference(controller_reference)
+    dt = 9.8 / 9664
+    t = np.arange(int(ref.time[-1] / dt) + 1) * dt
+    columns = [np.array([np.interp(t, ref.time, signal[:, i]) for i in range(7)]).T
+               for signal in (ref.q_d, ref.qd_d, ref.qdd_d)]
+    path = tmp_path_factory.mktemp("paper_step") / "reference.csv"
+    write_reference(path, Reference(t, *columns))
+    return path
+
+
+class Controller:
+    """One instance of either controller FMU, with its messages kept (fmpy's logger callback)."""
+
+    _count = 0
+
+    def __init__(self, fmu):
+        Controller._count += 1
+        self.description = read_model_description(str(fmu))
+        self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.types = {v.name: v.type for v in self.description.modelVariables}
+        self.name = f"controller{Controller._count}"
+        self.log = fmu_log()
+        self.log.own(self.name)
+        self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=extract(str(fmu)),
+                             modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=self.name)
+        self.fmu.instantiate(callbacks=self.log.callbacks, loggingOn=True)
+
+    def message(self):
+        return self.log.last(self.name)
+
+    def set(self, values):
+        for name, value in values.items():
+            setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
+                      "String": self.fmu.setString}[self.types[name]]
+            setter([self.vr[name]], [value])
+
+    def joints(self, stem):
+        return [self.vr[f"{stem}[{i}]"] for i in JOINTS]
+
+    def start(self, settings):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(settings)
+
+    def free(self):
+        self.fmu.freeInstance()
+        self.log.release(self.name)
+
+
+def _measurement(ref, t):
+    """q, qd at t: the reference with a deterministic perturbation, as an arm that tracks it imperfectly."""
+    q = np.array([np.interp(t, ref.time, ref.q_d[:, i]) for i in range(7)]) + 0.01 * np.sin(3 * t + np.arange(7))
+    qd = np.array([np.interp(t, ref.time, ref.qd_d[:, i]) for i in range(7)]) + 0.05 * np.cos(7 * t + np.arange(7))
+    return list(q) + list(qd)
+
+
+def _run_trial(fmu, ref, settings, step):
+    """One whole trial open loop: every sample's outputs (rows: samples, columns: tau, tau_id, tau_fb, tau_ilc, e)."""
+    c = Controller(fmu)
+    inputs = c.joints("q") + c.joints("qd")
+    outputs = [vr for stem in OUTPUTS for vr in c.joints(stem)]
+    c.start(settings)
+    c.fmu.setReal(inputs, _measurement(ref, 0.0))
+    c.fmu.exitInitializationMode()
+    rows = [c.fmu.getReal(outputs)]
+    steps = int(ref.time[-1] / step + 1e-6)
+    for n in range(steps):
+        c.fmu.doStep(n * step, step)
+        rows.append(c.fmu.getReal(outputs))
+        c.fmu.setReal(inputs, _measurement(ref, (n + 1) * step))
+    c.fmu.terminate()
+    c.free()
+    return np.array(rows)
+
+
+def _ellipse_settings():
+    """The [controller] settings of scenarios/ellipse.toml, as FMU start values."""
+    scenario = tomllib.loads((ROOT / "scenarios" / "ellipse.toml").read_text())["controller"]
+    p = parameter_vector(scenario["nominal_set"])
+    settings = {f"nominal.{parameter.name}": float(value) for parameter, value in zip(PARAMETERS, p)}
+    for stem in ("Kp", "Kd"):
+        settings.update({f"{stem}[{i}]": float(v) for i, v in zip(JOINTS, scenario[stem])})
+    settings.update(gamma=float(scenario["gamma"]), learning_shift=int(scenario["learning_shift"]),
+                    q_filter_cutoff=float(scenario["q_filter_cutoff"]))
+    return settings
+
+
+SATURATING = {"tau_saturation": True, "gamma": 0.8, **{f"gamma_weight[{i}]": w for i, w in
+                                                       zip(JOINTS, (1.0, 0.5, 2.0, 0.0, 1.5, 0.7, 1.2))},
+              **{f"tau_max[{i}]": m for i, m in zip(JOINTS, (20.0, 60.0, 15.0, 25.0, 3.0, 2.0, 1.0))},
+              "q_filter_cutoff": 20.0}
+SATURATING_LIMITS = [SATURATING[f"tau_max[{i}]"] for i in JOINTS]
+CASES = {
+    "defaults at the reference's step": ({}, None),
+    "the ellipse's settings": (_ellipse_settings(), None),
+    "saturation and per-joint gains": (SATURATING, None),
+    "the ellipse's settings, 1 ms host step": (_ellipse_settings(), 1e-3),
+    "saturation, 2 ms host step": (SATURATING, 2e-3),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_trials_agree_with_the_python_fmu(case, controller_fmu, native_fmu, controller_reference,
+                                          paper_step_reference, tmp_path):
+    settings, step = CASES[case]
+    reference = controller_reference if step is None else paper_step_reference
+    ref = read_reference(reference)
+    step = step or ref.dt
+    saturated = False
+    for trial in range(3):
+        results, memories = [], []
+        for label, fmu in (("python", controller_fmu), ("native", native_fmu)):
+            memory_in = str(tmp_path / f"{label}_{trial}.npy") if trial else ""
+            memory_out = tmp_path / f"{label}_{trial + 1}.npy"
+            trial_settings = dict(settings, trial=trial, memory_in=memory_in, memory_out=str(memory_out))
+            if step != ref.dt:
+                trial_settings["reference"] = str(reference)
+            results.append(_run_trial(fmu, ref, trial_settings, step))
+            memories.append(np.load(memory_out))
+        python, native = results
+        assert python.shape == native.shape == (int(ref.time[-1] / step + 1e-6) + 1, 35)
+        tau_columns = slice(0, 28)
+        np.testing.assert_allclose(native[:, tau_columns], python[:, tau_columns], rtol=0, atol=TAU_TOLERANCE)
+        np.testing.assert_allclose(native[:, 28:], python[:, 28:], rtol=0, atol=E_TOLERANCE)
+        np.testing.assert_allclose(memories[1], memories[0], rtol=0, atol=TAU_TOLERANCE)
+        assert np.abs(memories[0]).max() > 0.0  # it learns
+        if settings.get("tau_saturation"):
+            saturated |= bool(np.any(np.abs(python[:, :7]) >= np.array(SATURATING_LIMITS) - 1e-12))
+    if settings.get("tau_saturation"):
+        assert saturated  # the case exercises the clipping
+
+
+
+def test_model_description_is_valid_and_agrees_with_the_python_fmu(native_fmu, controller_fmu):
+    assert validate_fmu(str(native_fmu)) == []
+    native, python = read_model_description(str(native_fmu)), read_model_description(str(controller_fmu))
+    assert native.coSimulation.modelIdentifier == "ilc_controller_native"
+    assert native.modelExchange is None and not native.coSimulation.canGetAndSetFMUstate
+    assert not native.coSimulation.needsExecutionTool
+    fields = ("name", "valueReference", "type", "causality", "variability", "unit", "start", "min", "description")
+    python_variables = [[getattr(v, f) for f in fields] for v in python.modelVariables]
+    native_variables = [[getattr(v, f) for f in fields] for v in native.modelVariables]
+    for a, b in zip(native_variables, python_variables):
+        if a[2] == "Real":  # the start written with repr or %g: the same number
+            a[6], b[6] = float(a[6]), float(b[6])
+            a[7], b[7] = a[7] and float(a[7]), b[7] and float(b[7])
+        assert a == b
+    assert len(native_variables) == len(python_variables)
+    def units(description):
+        exponents = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+        return {u.name: [getattr(u.baseUnit, e) for e in exponents] for u in description.unitDefinitions}
+
+    assert units(native) == units(python)
+    with zipfile.ZipFile(native_fmu) as z:
+        names = set(z.namelist())
+    assert {"resources/reference.csv", "documentation/index.html", "documentation/run_trials.py",
+            "binaries/linux64/ilc_controller_native.so"} <= names
+
+
+def _refusal(fmu, tmp_path, case):
+    """Run `case` on a fresh instance; return (the status of the failing call, the last logged message)."""
+    c = Controller(fmu)
+    try:
+        step = 1e-3
+        settings = {"memory_out": str(tmp_path / f"{c.description.coSimulation.modelIdentifier}.npy")}
+        if case == "unknown value reference":
+            c.fmu.getReal([99999])
+        if case == "bad gain":
+            settings.update({"gamma": -1.0})
+        if case == "bad per-joint gain":
+            settings.update({"Kd[3]": float("nan")})
+        if case == "trial 1 without memory_in":
+            settings.update(trial=1)
+        if case == "missing memory":
+            settings.update(trial=1, memory_in=str(tmp_path / "absent.npy"))
+        if case == "memory of another grid":
+            np.save(tmp_path / "other_grid.npy", np.zeros((151, 7)))
+            settings.update(trial=1, memory_in=str(tmp_path / "other_grid.npy"))
+        c.start(settings)
+        c.fmu.exitInitializationMode()
+        if case == "parameter set after initialization":
+            c.set({"Kp[2]": 1.0})
+        c.fmu.doStep(0.0, step)
+        if case == "variable step":
+            c.fmu.doStep(step, 2 * step)
+        c.fmu.terminate()
+        return fmi2OK, c.message()
+    except FMICallException as error:  # fmpy raises on fmi2Discard and worse
+        return error.status, c.message()
+    finally:
+        c.free()
+
+
+REFUSALS = {  # case -> the call of the native FMU that refuses it
+    "unknown value reference": "fmi2GetReal",
+    "bad gain": "fmi2ExitInitializationMode",
+    "bad per-joint gain": "fmi2ExitInitializationMode",
+    "trial 1 without memory_in": "fmi2ExitInitializationMode",
+    "missing memory": "fmi2ExitInitializationMode",
+    "memory of another grid": "fmi2DoStep",
+    "parameter set after initialization": "fmi2SetReal",
+    "variable step": "fmi2DoStep",
+}
+
+
+@pytest.mark.parametrize("case", list(REFUSALS))
+def test_refusals_say_what_the_python_fmu_says_with_fmi2Error(case, controller_fmu, native_fmu, tmp_path):
+    _, python_message = _refusal(controller_fmu, tmp_path, case)
+    status, native_message = _refusal(native_fmu, tmp_path, case)
+    assert status == fmi2Error, (status, native_message)
+    # The same sentence, after the FMI function's name; the native FMU names its own model.
+    expected = python_message.replace("of ilc_controller", "of ilc_controller_native")
+    assert native_message == f"{REFUSALS[case]}: {expected}"
+
+
+def test_step_refusal_names_the_expected_step(native_fmu, tmp_path):
+    _, message = _refusal(native_fmu, tmp_path, "variable step")
+    assert "differs from this trial's fixed step 0.001 s" in message
+
+
+def test_reset_returns_every_variable_to_its_start_value(native_fmu, controller_reference):
+    ref = read_reference(controller_reference)
+    c = Controller(native_fmu)
+    reals = [v for v in c.description.modelVariables if v.type == "Real"]
+    c.start({"Kp[1]": 1.0, "gamma": 0.1, "trial": 0, "tau_saturation": True, "memory_out": "x.npy",
+             "learning_shift": 3, "nominal.mass[2]": 7.0})
+    c.fmu.setReal(c.joints("q") + c.joints("qd"), _measurement(ref, 0.0))
+    c.fmu.exitInitializationMode()
+    c.fmu.doStep(0.0, ref.dt)
+    c.fmu.reset()
+    assert c.fmu.getReal([v.valueReference for v in reals]) == [float(v.start) for v in reals]
+    assert c.fmu.getInteger([c.vr["learning_shift"], c.vr["trial"]]) == [2, 0]
+    assert c.fmu.getBoolean([c.vr["tau_saturation"]]) == [False]
+    assert c.fmu.getString([c.vr["memory_out"], c.vr["memory_in"], c.vr["reference"]]) == [b"", b"", b""]
+    c.start({})  # and a trial runs after the reset
+    c.fmu.exitInitializationMode()
+    c.fmu.doStep(0.0, ref.dt)
+    c.free()
+
+
+def test_fmu_states_are_refused_with_a_message(native_fmu):
+    c = Controller(native_fmu)
+    with pytest.raises(FMICallException):
+        c.fmu.getFMUState()
+    assert c.message() == ("fmi2GetFMUstate: FMU states are not supported by this FMU "
+                           "(canGetAndSetFMUstate=false)")
+    c.free()
+
+
+def test_fmusim_runs_a_trial_without_python_like_fmpy(native_fmu, controller_reference, tmp_path):
+    fmusim, why = host_tool("fmusim")
+    if fmusim is None:
+        pytest.skip(why)
+    ref = read_reference(controller_reference)
+    names = [f"{s}[{i}]" for s in ("q", "qd") for i in JOINTS]
+    signals = np.zeros(len(ref), dtype=[("time", float)] + [(n, float) for n in names])
+    signals["time"] = ref.time
+    for k, t in enumerate(ref.time):
+        for name, value in zip(names, _measurement(ref, t)):
+            signals[name][k] = value
+    inputs, output = tmp_path / "inputs.csv", tmp_path / "out.csv"
+    with inputs.open("w") as f:
+        f.write(",".join(["time", *names]) + "\n")
+        for row in signals:
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    stop = float(ref.time[-1])
+    completed = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", repr(stop), "--output-interval",
+                                repr(ref.dt), "--input-file", str(inputs), "--output-file", str(output),
+                                str(native_fmu)], capture_output=True, text=True, timeout=120, env={"PATH": "/usr/bin"})
+    assert completed.returncode == 0, completed.stderr + completed.stdout
+    result = read_csv(str(output))
+    expected = simulate_fmu(str(native_fmu), stop_time=stop, output_interval=ref.dt, input=signals)
+    assert len(result) == len(expected) == len(ref)
+    for stem in OUTPUTS:
+        for i in JOINTS:
+            np.testing.assert_allclose(result[f"{stem}[{i}]"], expected[f"{stem}[{i}]"], rtol=1e-15, atol=1e-12)
+    assert np.ptp(result["tau[2]"]) > 1.0  # the controller acted
+
+
+def test_build_is_cached_and_reproducible(native_fmu, controller_reference, tmp_path):
+    messages = []
+    started = time.perf_counter()
+    again = build_native_controller_fmu(native_fmu.parent, controller_reference, progress=messages.append)
+    assert again == native_fmu and messages == ["ilc_controller_native.fmu up to date"]
+    assert time.perf_counter() - started < 5.0
+    first = build_native_controller_fmu(tmp_path / "a", controller_reference, force=True, progress=messages.append)
+    second = build_native_controller_fmu(tmp_path / "b", controller_reference, force=True, progress=messages.append)
+    assert first.read_bytes() == second.read_bytes() == native_fmu.read_bytes()
