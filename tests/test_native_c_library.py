@@ -676,3 +676,113 @@ def test_hermite5_clamps_times_beyond_the_reference_and_holds_a_single_sample(li
     lib.t_resample_hermite5(dt, 1, 3, _ptr(q), _ptr(qd), _ptr(qdd), h, m, *map(_ptr, outputs))
     for ours, held in zip(outputs, (q, qd, qdd)):
         assert np.all(ours == held[0])
+
+
+# ---- the Windows branches, run under Wine ----
+
+WINDOWS_PROGRAM_C = textwrap.dedent(r"""
+    #include <locale.h>
+    #include <stdio.h>
+    #include <stdlib.h>
+    #include <string.h>
+    #include "npy.h"
+    #include "q_filter.h"
+    #include "reference_csv.h"
+    #include "resample.h"
+
+    static void report(const char *what, int result, const char *msg) { printf("%s %d %s\n", what, result, msg); }
+
+    int main(int argc, char **argv)
+    {
+        Reference ref;
+        char msg[512];
+        double *back = NULL, *filtered, *out[3];
+        size_t rows = 0, m, k;
+        int result;
+        double h = argc > 1 ? atof(argv[1]) : 0.0; /* before the comma-decimal locale below */
+        const char *locale = setlocale(LC_ALL, "de-DE");
+        const struct lconv *conventions = localeconv();
+        printf("decimal point %s\n", locale != NULL ? conventions->decimal_point : "none");
+        result = reference_read("reference.csv", &ref, msg, sizeof msg);
+        report("reference", result, msg);
+        if (result != 0)
+            return 1;
+        report("q_d", npy_write_memory("q_d.npy", ref.q_d, ref.n, msg, sizeof msg), msg);
+        report("qd_d", npy_write_memory("qd_d.npy", ref.qd_d, ref.n, msg, sizeof msg), msg);
+        report("qdd_d", npy_write_memory("qdd_d.npy", ref.qdd_d, ref.n, msg, sizeof msg), msg);
+        filtered = (double *)malloc(ref.n * 7 * sizeof(double));
+        memcpy(filtered, ref.q_d, ref.n * 7 * sizeof(double));
+        report("filter", q_filter_apply(filtered, ref.n, 7, 10.0, ref.dt, msg, sizeof msg), msg);
+        report("filtered", npy_write_memory("filtered.npy", filtered, ref.n, msg, sizeof msg), msg);
+        m = resample_grid_count(ref.time[ref.n - 1], h);
+        for (k = 0; k < 3; k++)
+            out[k] = (double *)malloc(m * 7 * sizeof(double));
+        resample_hermite5(ref.dt, ref.n, 7, ref.q_d, ref.qd_d, ref.qdd_d, h, m, out[0], out[1], out[2]);
+        report("resampled", npy_write_memory("resampled.npy", out[1], m, msg, sizeof msg), msg);
+        /* a non-ASCII name, written twice (the second replaces the first), read back */
+        report("write", npy_write_memory("t\xc3\xbc.npy", filtered, 3, msg, sizeof msg), msg);
+        report("replace", npy_write_memory("t\xc3\xbc.npy", ref.q_d, 5, msg, sizeof msg), msg);
+        result = npy_read_memory("t\xc3\xbc.npy", 10, &back, &rows, msg, sizeof msg);
+        printf("read %d %s %d\n", result, msg, (int)rows);
+        if (result == 0)
+            report("same", memcmp(back, ref.q_d, 5 * 7 * sizeof(double)), "");
+        free(back);
+        report("device", npy_write_memory("NUL", filtered, 3, msg, sizeof msg), msg);
+        report("missing", npy_read_memory("missing.npy", 10, &back, &rows, msg, sizeof msg), msg);
+        report("no folder", npy_write_memory("missing\\t.npy", filtered, 3, msg, sizeof msg), msg);
+        reference_free(&ref);
+        free(filtered);
+        for (k = 0; k < 3; k++)
+            free(out[k]);
+        return 0;
+    }
+""")
+
+
+def test_windows_build_runs_under_wine(tmp_path):
+    from fmi_hosts import wine
+
+    command, why = wine()
+    if command is None:
+        pytest.skip(why)
+    if not toolchain.available("windows-x86_64"):
+        pytest.skip("no compiler for windows-x86_64 (pip install ziglang)")
+    sources = _copy_sources(tmp_path / "src")
+    (sources / "main.c").write_text(WINDOWS_PROGRAM_C)
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    program = run_dir / "native_test.exe"
+    subprocess.run([sys.executable, "-m", "ziglang", "cc", "-target", "x86_64-windows-gnu", *toolchain.CFLAGS,
+                    "-g0", "-s", "-I.", "main.c", *LIBRARY_FILES, "-o", str(program)],
+                   cwd=sources, check=True, capture_output=True)
+    rng = np.random.default_rng(9)
+    reference = Reference(np.arange(300) * DT, *(rng.normal(size=(300, 7)) for _ in range(3)))
+    write_reference(run_dir / "reference.csv", reference)
+    h = DT * 0.7
+    result = subprocess.run([*command, program.name, repr(h)], cwd=run_dir, capture_output=True, text=True,
+                            timeout=60, env=dict(os.environ, WINEDEBUG="-all"))
+    lines = result.stdout.splitlines()
+    assert result.returncode == 0, result.stdout + result.stderr
+    expected = read_reference(run_dir / "reference.csv")
+    for name in ("q_d", "qd_d", "qdd_d"):
+        assert same_bits(np.load(run_dir / f"{name}.npy"), getattr(expected, name)), name
+    ours = np.load(run_dir / "filtered.npy")
+    theirs = law.q_filter(expected.q_d, 10.0, expected.dt)
+    error = np.max(np.abs(ours - theirs)) / np.max(np.abs(expected.q_d))
+    print(f"Windows q_filter: max |C - scipy| / max |x| = {error:.2e}")
+    assert error <= 1e-12
+    ours = np.load(run_dir / "resampled.npy")
+    theirs = resample.hermite5(expected.dt, expected.q_d, expected.qd_d, expected.qdd_d,
+                               resample.grid(expected.time[-1], h))[1]
+    assert ours.shape == theirs.shape
+    error = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
+    print(f"Windows hermite5 qd_d: max |C - numpy| / max |numpy| = {error:.2e}")
+    assert error <= 1e-13
+    assert "read 0  5" in lines and "same 0 " in lines
+    assert "device -1 NUL: cannot write the learning memory: is a character device, not a regular file: not " \
+           "replaced" in lines
+    assert "missing -1 missing.npy: learning memory not found" in lines
+    assert any(line.startswith("no folder -1 missing\\t.npy: cannot write the learning memory: ") for line in lines)
+    assert sorted(p.name for p in run_dir.iterdir()) == sorted(
+        ["native_test.exe", "reference.csv", "q_d.npy", "qd_d.npy", "qdd_d.npy", "filtered.npy", "resampled.npy",
+         "tü.npy"])
