@@ -299,7 +299,12 @@ def test_a_header_claiming_a_huge_array_is_refused_at_once(lib, tmp_path):
     assert time.perf_counter() - start < 0.5
     assert msg == f"{path}: learning memory has 1000000000000000 samples, more than the 1000000 allowed"
     back, msg = c_read_memory(lib, path, 2**60)  # allowed, but the file does not hold it
-    assert msg.startswith(f"{path}: not a NumPy .npy learning memory (")
+    assert msg == f"{path}: not a NumPy .npy learning memory (56 bytes of data, the shape needs 56000000000000000)"
+    path.write_bytes(np.lib.format.magic(1, 0) + np.uint16(118).tobytes()  # 2**62 * 56 overflows
+                     + (b"{'descr': '<f8', 'fortran_order': False, 'shape': (%d, 7), }" % 2**62).ljust(117)
+                     + b"\n" + np.zeros(7).tobytes())
+    back, msg = c_read_memory(lib, path, 2**63)
+    assert msg == f"{path}: not a NumPy .npy learning memory (56 bytes of data, the shape needs more)"
 
 
 def test_missing_and_special_files_are_refused_without_blocking(lib, tmp_path):

@@ -388,7 +388,7 @@ int files_write_atomically(const char *path, const void *data, size_t size, char
     wchar_t *target = wide_path(path, msg, msg_size), *tmp_wide = NULL;
     char *tmp = NULL;
     DWORD attributes;
-    int fd = -1;
+    int fd = -1, created = 0;
     unsigned attempt;
 
     if (target == NULL)
@@ -438,6 +438,7 @@ int files_write_atomically(const char *path, const void *data, size_t size, char
         set_errno_msg(msg, msg_size, errno);
         goto fail;
     }
+    created = 1;
     if (write_all(fd, data, size) != 0 || _commit(fd) != 0) {
         set_errno_msg(msg, msg_size, errno);
         goto fail;
@@ -460,7 +461,7 @@ int files_write_atomically(const char *path, const void *data, size_t size, char
 fail:
     if (fd >= 0)
         _close(fd);
-    if (tmp_wide != NULL)
+    if (created) /* never a file of the same name that someone else made */
         _wunlink(tmp_wide);
     free(tmp);
     free(tmp_wide);

@@ -403,11 +403,14 @@ int npy_read_memory(const char *path, size_t max_rows, double **tau_ilc, size_t 
         goto fail;
     }
     rows = (size_t)header.shape[0];
-    /* rows <= max_rows and the file fits in max_bytes, so this product does not overflow. */
-    if (size - data_start != rows * NPY_ROW_BYTES) {
+    /* Divided, not multiplied: rows may be as large as max_rows, and rows * 56 overflow. */
+    if ((size - data_start) / NPY_ROW_BYTES != rows || (size - data_start) % NPY_ROW_BYTES != 0) {
         char actual[24], needed[24];
         format_unsigned((unsigned long long)(size - data_start), actual);
-        format_unsigned((unsigned long long)(rows * NPY_ROW_BYTES), needed);
+        if (header.shape[0] <= 0xffffffffffffffffull / NPY_ROW_BYTES)
+            format_unsigned(header.shape[0] * NPY_ROW_BYTES, needed);
+        else
+            snprintf(needed, sizeof needed, "more");
         snprintf(reason, sizeof reason, "%s bytes of data, the shape needs %s", actual, needed);
         goto not_npy;
     }
