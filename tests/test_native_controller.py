@@ -2,7 +2,9 @@
 and the same learning memories over several trials, the same messages; a valid FMU that runs without Python
 in fmusim, resets, refuses FMU states, builds cached and reproducibly."""
 
+import shutil
 import subprocess
+import sys
 import time
 import zipfile
 from pathlib import Path
@@ -12,6 +14,7 @@ import pytest
 import tomllib
 from fmi_hosts import host_tool
 from fmpy import extract, read_csv, read_model_description, simulate_fmu
+from fmpy.build import build_platform_binary
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2OK
 from fmpy.validation import validate_fmu
@@ -61,7 +64,8 @@ class Controller:
         self.name = f"controller{Controller._count}"
         self.log = fmu_log()
         self.log.own(self.name)
-        self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=extract(str(fmu)),
+        unzipped = str(fmu) if Path(fmu).is_dir() else extract(str(fmu))
+        self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=unzipped,
                              modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=self.name)
         self.fmu.instantiate(callbacks=self.log.callbacks, loggingOn=True)
 
@@ -326,3 +330,32 @@ def test_build_is_cached_and_reproducible(native_fmu, controller_reference, tmp_
     first = build_native_controller_fmu(tmp_path / "a", controller_reference, force=True, progress=messages.append)
     second = build_native_controller_fmu(tmp_path / "b", controller_reference, force=True, progress=messages.append)
     assert first.read_bytes() == second.read_bytes() == native_fmu.read_bytes()
+
+
+def test_sources_build_with_fmpy_into_the_same_controller(native_fmu, controller_reference, tmp_path):
+    unzipped = Path(extract(str(native_fmu), str(tmp_path / "unzipped")))
+    shutil.rmtree(unzipped / "binaries")
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(unzipped, build_dir=tmp_path / "cmake")
+    assert (unzipped / "binaries" / "linux64" / "ilc_controller_native.so").is_file()
+    ref = read_reference(controller_reference)
+    settings = dict(_ellipse_settings(), memory_out=str(tmp_path / "rebuilt.npy"))
+    rebuilt = _run_trial(unzipped, ref, settings, ref.dt)
+    settings["memory_out"] = str(tmp_path / "packed.npy")
+    np.testing.assert_array_equal(rebuilt, _run_trial(native_fmu, ref, settings, ref.dt))
+    np.testing.assert_array_equal(np.load(tmp_path / "rebuilt.npy"), np.load(tmp_path / "packed.npy"))
+
+
+def test_documented_fmpy_script_learns_with_the_native_controller(native_fmu, plant_fmu, tmp_path):
+    with zipfile.ZipFile(native_fmu) as z:
+        script, page = z.read("documentation/run_trials.py"), z.read("documentation/index.html").decode()
+    for needle in ("What the controller does", "The trial loop, step by step", "What the host needs",
+                   "Nothing but the FMU", "fmi2Error", "Simulink &mdash; <span class=\"untested\">Not tested</span>",
+                   "A Modelica tool &mdash; <span class=\"untested\">Not tested</span>", "ilc_controller_native_fmu"):
+        assert needle in page, needle
+    (tmp_path / "run_trials.py").write_bytes(script)
+    done = subprocess.run([sys.executable, "run_trials.py", str(native_fmu), str(plant_fmu), "3"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-1000:]
+    rms = [float(line.split("RMS ")[1].split()[0]) for line in done.stdout.splitlines() if line.startswith("trial ")]
+    assert len(rms) == 3 and rms[2] < rms[1] < rms[0], done.stdout

@@ -22,7 +22,9 @@
 #define RNEA_SZ_RES ilc_controller_rnea_SZ_RES
 #define RNEA_SZ_IW ilc_controller_rnea_SZ_IW
 #define RNEA_SZ_W ilc_controller_rnea_SZ_W
-#define MAX_MEMORY_ROWS ((size_t)1 << 26) /* far beyond any grid of a reference file of REFERENCE_MAX_BYTES */
+/* The longest trial: about 4 million samples (2.3 us steps over 9.8 s), 235 MB for each of its arrays. A
+   finer host step is refused with a message rather than left to exhaust the host's memory. */
+#define MAX_SAMPLES ((size_t)1 << 22)
 
 enum { SIGNAL_Q, SIGNAL_QD, SIGNAL_TAU, SIGNAL_TAU_ID, SIGNAL_TAU_FB, SIGNAL_TAU_ILC, SIGNAL_E };
 enum { STRING_REFERENCE = VR_REFERENCE - VR_FIRST_STRING, STRING_MEMORY_IN = VR_MEMORY_IN - VR_FIRST_STRING,
@@ -61,6 +63,9 @@ static const StringVariable *string_variable(unsigned int vr) {
                                                                            : NULL;
     return v && v->kind != KIND_UNUSED ? v : NULL;
 }
+
+/* An n x 7 array of doubles, n <= MAX_SAMPLES; NULL when out of memory. */
+static double *new_rows(size_t n) { return (double *)malloc(n * N_JOINTS * sizeof(double)); }
 
 static double *real_ref(ModelData *m, unsigned int vr) {
     if (vr < N_SIGNALS * N_JOINTS) return &m->signals[vr / N_JOINTS][vr % N_JOINTS];
@@ -174,7 +179,7 @@ void model_enter_initialization(ModelData *m) { (void)m; /* nothing to prepare: 
 
 /* tau_id = rnea(q_d, qd_d, qdd_d, p_nominal) at each of n samples (eq. 4). */
 static double *inverse_dynamics(const ModelData *m, size_t n, const double *q, const double *qd, const double *qdd) {
-    double *tau_id = (double *)malloc(n * N_JOINTS * sizeof(double));
+    double *tau_id = new_rows(n);
     const double *arg[RNEA_SZ_ARG];
     double *res[RNEA_SZ_RES];
     casadi_int iw[RNEA_SZ_IW + 1];
@@ -246,7 +251,7 @@ static ModelStatus start_trial(ModelData *m, char *msg) {
     if (m->trial > 0) {
         const char *path = string_value(m, STRING_MEMORY_IN);
         if (!*path) return error(msg, "trial %d needs a learning memory: memory_in is empty", m->trial);
-        if (npy_read_memory(path, MAX_MEMORY_ROWS, &m->memory_in, &m->memory_rows, msg, MODEL_MESSAGE_SIZE))
+        if (npy_read_memory(path, MAX_SAMPLES, &m->memory_in, &m->memory_rows, msg, MODEL_MESSAGE_SIZE))
             return MODEL_ERROR;
     }
     /* Sample 0 (t = 0) is the same on every grid: computed now on the reference's own grid, which the trial
@@ -285,7 +290,7 @@ ModelStatus model_terminate(ModelData *m, char *msg) {
     if (!m->initialized) return MODEL_OK;
     if (k >= 0.0 && k < (double)t->n && !t->computed[(size_t)k]) compute(m, (size_t)k);
     if (!*path) return MODEL_OK;
-    next = (double *)malloc(t->n * N_JOINTS * sizeof(double));
+    next = new_rows(t->n);
     if (!next) return error(msg, "%s: not written, out of memory", path);
     if (law_next_tau_ilc(t, &m->gains, next, reason, sizeof(reason))) {
         free(next);
@@ -320,9 +325,12 @@ static ModelStatus fix_grid(ModelData *m, double t0, double h, char *msg) {
     } else {
         double *qdd;
         n = resample_grid_count(duration, h);
-        m->grid_q_d = (double *)malloc(n * N_JOINTS * sizeof(double));
-        m->grid_qd_d = (double *)malloc(n * N_JOINTS * sizeof(double));
-        qdd = (double *)malloc(n * N_JOINTS * sizeof(double));
+        if (n == 0 || n > MAX_SAMPLES)
+            return error(msg, "communication step %s s gives more than %lu samples over the reference's %s s", step,
+                         (unsigned long)MAX_SAMPLES, span);
+        m->grid_q_d = new_rows(n);
+        m->grid_qd_d = new_rows(n);
+        qdd = new_rows(n);
         if (!m->grid_q_d || !m->grid_qd_d || !qdd) {
             free(qdd);
             return error(msg, "out of memory for a grid of %lu samples", (unsigned long)n);
