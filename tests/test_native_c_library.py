@@ -732,6 +732,14 @@ WINDOWS_PROGRAM_C = textwrap.dedent(r"""
         if (result == 0)
             report("same", memcmp(back, ref.q_d, 5 * 7 * sizeof(double)), "");
         free(back);
+        reference_free(&ref);
+        /* numbers from 1e-310 to 1e300: the C library's strtod must round them all correctly */
+        result = reference_read("extreme.csv", &ref, msg, sizeof msg);
+        report("extreme", result, msg);
+        if (result == 0) {
+            report("extreme q_d", npy_write_memory("extreme_q_d.npy", ref.q_d, ref.n, msg, sizeof msg), msg);
+            report("extreme qdd_d", npy_write_memory("extreme_qdd_d.npy", ref.qdd_d, ref.n, msg, sizeof msg), msg);
+        }
         report("device", npy_write_memory("NUL", filtered, 3, msg, sizeof msg), msg);
         report("missing", npy_read_memory("missing.npy", 10, &back, &rows, msg, sizeof msg), msg);
         report("no folder", npy_write_memory("missing\\t.npy", filtered, 3, msg, sizeof msg), msg);
@@ -763,6 +771,7 @@ def test_windows_build_runs_under_wine(tmp_path):
     rng = np.random.default_rng(9)
     reference = Reference(np.arange(300) * DT, *(rng.normal(size=(300, 7)) for _ in range(3)))
     write_reference(run_dir / "reference.csv", reference)
+    write_reference(run_dir / "extreme.csv", _random_reference(300, 10))
     h = DT * 0.7
     result = subprocess.run([*command, program.name, repr(h)], cwd=run_dir, capture_output=True, text=True,
                             timeout=60, env=dict(os.environ, WINEDEBUG="-all"))
@@ -771,6 +780,9 @@ def test_windows_build_runs_under_wine(tmp_path):
     expected = read_reference(run_dir / "reference.csv")
     for name in ("q_d", "qd_d", "qdd_d"):
         assert same_bits(np.load(run_dir / f"{name}.npy"), getattr(expected, name)), name
+    extreme = read_reference(run_dir / "extreme.csv")
+    assert same_bits(np.load(run_dir / "extreme_q_d.npy"), extreme.q_d)
+    assert same_bits(np.load(run_dir / "extreme_qdd_d.npy"), extreme.qdd_d)
     ours = np.load(run_dir / "filtered.npy")
     theirs = law.q_filter(expected.q_d, 10.0, expected.dt)
     error = np.max(np.abs(ours - theirs)) / np.max(np.abs(expected.q_d))
@@ -789,5 +801,5 @@ def test_windows_build_runs_under_wine(tmp_path):
     assert "missing -1 missing.npy: learning memory not found" in lines
     assert any(line.startswith("no folder -1 missing\\t.npy: cannot write the learning memory: ") for line in lines)
     assert sorted(p.name for p in run_dir.iterdir()) == sorted(
-        ["native_test.exe", "reference.csv", "q_d.npy", "qd_d.npy", "qdd_d.npy", "filtered.npy", "resampled.npy",
-         "tü.npy"])
+        ["native_test.exe", "reference.csv", "extreme.csv", "extreme_q_d.npy", "extreme_qdd_d.npy", "q_d.npy",
+         "qd_d.npy", "qdd_d.npy", "filtered.npy", "resampled.npy", "tü.npy"])

@@ -113,15 +113,20 @@ static int matches_word(const char *at, const char *end, const char *word)
     return 1;
 }
 
-/* Whether [at, end) is a number as numpy reads one: [+-] digits [. [digits]] | [+-] . digits, then an
- * optional exponent; or [+-] inf, infinity, nan in any case. */
-static int is_number(const char *at, const char *end)
+enum { NOT_A_NUMBER_TEXT, DECIMAL, INFINITE, NOT_A_NUMBER };
+
+/* What [at, end) is as numpy reads numbers: DECIMAL for [+-] digits [. [digits]] or [+-] . digits with an
+ * optional exponent; INFINITE or NOT_A_NUMBER for [+-] inf, infinity, nan in any case (told apart here,
+ * not by strtod, whose spelling of them varies between C libraries); else NOT_A_NUMBER_TEXT. */
+static int number_kind(const char *at, const char *end)
 {
     int digits = 0;
     if (at < end && (*at == '+' || *at == '-'))
         at++;
-    if (matches_word(at, end, "inf") || matches_word(at, end, "infinity") || matches_word(at, end, "nan"))
-        return 1;
+    if (matches_word(at, end, "inf") || matches_word(at, end, "infinity"))
+        return INFINITE;
+    if (matches_word(at, end, "nan"))
+        return NOT_A_NUMBER;
     while (at < end && *at >= '0' && *at <= '9')
         at++, digits++;
     if (at < end && *at == '.') {
@@ -130,7 +135,7 @@ static int is_number(const char *at, const char *end)
             at++, digits++;
     }
     if (digits == 0)
-        return 0;
+        return NOT_A_NUMBER_TEXT;
     if (at < end && (*at == 'e' || *at == 'E')) {
         int exponent_digits = 0;
         at++;
@@ -139,9 +144,9 @@ static int is_number(const char *at, const char *end)
         while (at < end && *at >= '0' && *at <= '9')
             at++, exponent_digits++;
         if (exponent_digits == 0)
-            return 0;
+            return NOT_A_NUMBER_TEXT;
     }
-    return at == end;
+    return at == end ? DECIMAL : NOT_A_NUMBER_TEXT;
 }
 
 /* Python's repr of the field, as numpy quotes it in "could not convert string ...". */
@@ -255,8 +260,15 @@ static int parse_rows(const char *at, const char *end, NumberLocale locale, Tabl
             {
                 char *parsed_end = NULL;
                 double value = 0.0;
-                if (is_number(first, last))
+                int kind = number_kind(first, last);
+                if (kind == DECIMAL) {
                     value = number_parse(first, &parsed_end, locale);
+                } else if (kind != NOT_A_NUMBER_TEXT) {
+                    value = kind == INFINITE ? HUGE_VAL : NAN;
+                    if (*first == '-')
+                        value = -value;
+                    parsed_end = (char *)last; /* the whole field */
+                }
                 if (parsed_end != last) {
                     char quoted[96];
                     field_repr(field, p, quoted, sizeof quoted);
