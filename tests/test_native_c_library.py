@@ -281,6 +281,14 @@ def test_files_that_are_not_npy_are_refused(lib, tmp_path, case):
         assert python_message(memory.read_memory, str(path), 5).startswith(prefix)
 
 
+def test_only_little_endian_float64_is_read(lib, tmp_path):
+    path = tmp_path / "native.npy"
+    path.write_bytes(np.lib.format.magic(1, 0) + np.uint16(118).tobytes()
+                     + b"{'descr': '=f8', 'fortran_order': False, 'shape': (1, 7), }".ljust(117) + b"\n"
+                     + np.zeros(7).tobytes())
+    assert c_read_memory(lib, path, 5) == (None, f"{path}: learning memory must be float64, got =f8")
+
+
 def test_no_samples_and_more_samples_than_allowed(lib, tmp_path):
     path = _save(tmp_path / "empty.npy", np.zeros((0, 7)))
     assert c_read_memory(lib, path, 5) == (None, f"{path}: learning memory has no samples")

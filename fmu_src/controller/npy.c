@@ -241,7 +241,8 @@ static void dtype_name(const char *descr, char *name, size_t name_size)
         code = descr + 1;
     if (code != descr || descr[0] == 'O')
         for (i = 0; i < sizeof names / sizeof names[0]; i++)
-            if (strcmp(code, names[i].code) == 0) {
+            /* float64 spelled other than '<f8' (numpy never writes it so) keeps its spelling */
+            if (strcmp(code, names[i].code) == 0 && strcmp(code, "f8") != 0) {
                 snprintf(name, name_size, "%s", names[i].name);
                 return;
             }
