@@ -359,3 +359,14 @@ def test_documented_fmpy_script_learns_with_the_native_controller(native_fmu, pl
     assert done.returncode == 0, done.stderr[-1000:]
     rms = [float(line.split("RMS ")[1].split()[0]) for line in done.stdout.splitlines() if line.startswith("trial ")]
     assert len(rms) == 3 and rms[2] < rms[1] < rms[0], done.stdout
+
+
+def test_bundled_reference_is_found_from_a_percent_encoded_resource_location(native_fmu, controller_reference,
+                                                                             tmp_path):
+    unzipped = Path(extract(str(native_fmu), str(tmp_path / "a folder with 100% of 'odd' names")))
+    c = Controller(unzipped)  # fmpy hands file:///...a%20folder%20with%20100%25...
+    c.start({})
+    c.fmu.exitInitializationMode()
+    c.fmu.doStep(0.0, read_reference(controller_reference).dt)
+    assert c.fmu.getReal(c.joints("tau_id")) != [0.0] * 7
+    c.free()
