@@ -639,7 +639,8 @@ def test_hermite5_is_resample_hermite5(lib, ellipse_reference_csv, h):
     for ours, theirs, name in zip(outputs, expected, ("q_d", "qd_d", "qdd_d")):
         error = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
         print(f"hermite5 h={h:.6g} {name}: max |C - numpy| / max |numpy| = {error:.2e}")
-        assert error <= 1e-13, name
+        # 0 where numpy's BLAS fuses multiply-adds as the C code does; about 1.5e-12 where it does not
+        assert error <= 1e-11, name
 
 
 # ---- other platforms ----
@@ -802,7 +803,7 @@ def test_windows_build_runs_under_wine(tmp_path):
     assert ours.shape == theirs.shape
     error = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
     print(f"Windows hermite5 qd_d: max |C - numpy| / max |numpy| = {error:.2e}")
-    assert error <= 1e-13
+    assert error <= 1e-11  # as test_hermite5_is_resample_hermite5
     assert "read 0  5" in lines and "same 0 " in lines
     assert "device -1 NUL: cannot write the learning memory: is a character device, not a regular file: not " \
            "replaced" in lines
