@@ -43,19 +43,20 @@ def zig() -> tuple[list[str] | None, str]:
     return [sys.executable, "-m", "ziglang", "cc"], ""
 
 
-def build_host(out_dir: Path, windows: bool) -> Path:
-    """Compile hosts/cs_host.c (an FMI 2.0 and 3.0 co-simulation host) for Linux or for Windows."""
+def build_host(out_dir: Path, windows: bool, source: Path = HOST_SOURCE) -> Path:
+    """Compile a host of hosts/ (default cs_host.c, an FMI 2.0 and 3.0 co-simulation host of the plant) for Linux
+    or for Windows."""
     if windows:
         command, why = zig()
         if command is None:
             raise RuntimeError(why)
-        program = out_dir / "cs_host.exe"
+        program = out_dir / f"{source.stem}.exe"
         command = [*command, "-target", "x86_64-windows-gnu", "-g0", "-s"]
         libraries = []
     else:
-        command, program, libraries = [os.environ.get("CC", "cc")], out_dir / "cs_host", ["-ldl"]
+        command, program, libraries = [os.environ.get("CC", "cc")], out_dir / source.stem, ["-ldl"]
     subprocess.run([*command, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}",
-                    str(HOST_SOURCE), "-o", str(program), *libraries], check=True, capture_output=True)
+                    str(source), "-o", str(program), *libraries], check=True, capture_output=True)
     return program
 
 

@@ -2,6 +2,7 @@
 and the same learning memories over several trials, the same messages; a valid FMU that runs without Python
 in fmusim, resets, refuses FMU states, builds cached and reproducibly."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomllib
-from fmi_hosts import host_tool
+from fmi_hosts import build_host, host_tool, wine, zig
 from fmpy import extract, read_csv, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.fmi1 import FMICallException
@@ -370,3 +371,46 @@ def test_bundled_reference_is_found_from_a_percent_encoded_resource_location(nat
     c.fmu.doStep(0.0, read_reference(controller_reference).dt)
     assert c.fmu.getReal(c.joints("tau_id")) != [0.0] * 7
     c.free()
+
+
+def _windows_path(path):
+    """What Wine calls a path of this machine."""
+    return "Z:" + str(path).replace("/", "\\")
+
+
+def test_win64_binary_under_wine_runs_trials_like_linux64(native_fmu, controller_reference, tmp_path):
+    wine_command, why = wine()
+    if wine_command is None or zig()[0] is None:
+        pytest.skip(why or zig()[1])
+    unzipped = Path(extract(str(native_fmu), str(tmp_path / "fmu")))
+    guid = read_model_description(str(native_fmu)).guid
+    ref = read_reference(controller_reference)
+    inputs = tmp_path / "inputs.txt"
+    np.savetxt(inputs, np.array([_measurement(ref, n * ref.dt) for n in range(len(ref))]), fmt="%.17g")
+    source = Path(__file__).with_name("hosts") / "controller_host.c"
+    results = {}
+    for platform in ("linux64", "win64"):
+        windows = platform == "win64"
+        host = build_host(tmp_path, windows, source)
+        where = _windows_path if windows else str
+        command = [*wine_command, str(host)] if windows else [str(host)]
+        library = unzipped / "binaries" / platform / f"ilc_controller_native{'.dll' if windows else '.so'}"
+        resources = f"file:///Z:{unzipped}/resources" if windows else (unzipped / "resources").as_uri()
+        for trial in (0, 1):
+            memory_in = where(tmp_path / f"{platform}_{trial}.npy") if trial else "-"
+            output = tmp_path / f"{platform}_{trial}.csv"
+            completed = subprocess.run(
+                [*command, where(library), guid, resources, repr(ref.dt), where(inputs), str(trial), memory_in,
+                 where(tmp_path / f"{platform}_{trial + 1}.npy"), where(output)],
+                capture_output=True, text=True, timeout=120, env=dict(os.environ, WINEDEBUG="-all"))
+            assert completed.returncode == 0, completed.stderr
+            results[platform, trial] = np.loadtxt(output, delimiter=",")
+    for trial in (0, 1):
+        # glibc's and Windows' sin and cos may differ in the last bit inside the nominal rnea
+        np.testing.assert_allclose(results["win64", trial][:, :7], results["linux64", trial][:, :7], rtol=0,
+                                   atol=TAU_TOLERANCE)
+        np.testing.assert_allclose(results["win64", trial][:, 7:], results["linux64", trial][:, 7:], rtol=0,
+                                   atol=E_TOLERANCE)
+        np.testing.assert_allclose(np.load(tmp_path / f"win64_{trial + 1}.npy"),
+                                   np.load(tmp_path / f"linux64_{trial + 1}.npy"), rtol=0, atol=TAU_TOLERANCE)
+    assert np.abs(results["linux64", 1][:, :7] - results["linux64", 0][:, :7]).max() > 0.0  # trial 1 learned
