@@ -83,6 +83,8 @@ static int *integer_ref(ModelData *m, unsigned int vr) {
     return vr == VR_TRIAL ? &m->trial : NULL;
 }
 
+static int *boolean_ref(ModelData *m, unsigned int vr) { return vr == VR_TAU_SATURATION ? &m->tau_saturation : NULL; }
+
 static const char *string_value(const ModelData *m, int i) {
     return m->strings[i] ? m->strings[i] : STRING_VARIABLES[i].start;
 }
@@ -283,11 +285,11 @@ ModelStatus model_exit_initialization(ModelData *m, char *msg) {
 ModelStatus model_terminate(ModelData *m, char *msg) {
     const char *path = string_value(m, STRING_MEMORY_OUT);
     const Trial *t = &m->trial_data;
-    const double k = nearbyint(m->time / t->dt);
-    double *next;
+    double *next, k;
     char reason[MODEL_MESSAGE_SIZE];
     int failed;
     if (!m->initialized) return MODEL_OK;
+    k = nearbyint(m->time / t->dt);
     if (k >= 0.0 && k < (double)t->n && !t->computed[(size_t)k]) compute(m, (size_t)k);
     if (!*path) return MODEL_OK;
     next = new_rows(t->n);
@@ -397,61 +399,44 @@ ModelStatus model_do_step(ModelData *m, double t0, double h, char *msg) {
 
 /* ----------------------------------------------------------------- getting and setting */
 
-static int known(unsigned int vr) {
-    return real_variable(vr) || integer_variable(vr) || boolean_variable(vr) || string_variable(vr);
+typedef enum { REAL, INTEGER, BOOLEAN, STRING } Type;
+
+/* The name and kind of the variable of this type at vr; 0 when there is none. */
+static int find(Type type, unsigned int vr, const char **name, VariableKind *kind) {
+    const RealVariable *r = type == REAL ? real_variable(vr) : NULL;
+    const IntegerVariable *i = type == INTEGER ? integer_variable(vr) : NULL;
+    const BooleanVariable *b = type == BOOLEAN ? boolean_variable(vr) : NULL;
+    const StringVariable *s = type == STRING ? string_variable(vr) : NULL;
+    *name = r ? r->name : i ? i->name : b ? b->name : s ? s->name : "";
+    *kind = r ? r->kind : i ? i->kind : b ? b->kind : s ? s->kind : KIND_UNUSED;
+    return *kind != KIND_UNUSED;
 }
 
-/* The Python-backed FMU's access rules: a value reference of no variable, setting an output, setting a
-   parameter once initialization has ended are refused. */
-static ModelStatus check_access(const char *type, int is_type, const char *name, VariableKind kind, unsigned int vr,
-                                int setting, int parameters_settable, char *msg) {
-    if (!known(vr)) return error(msg, "value reference %u is not a variable of " MODEL_IDENTIFIER, vr);
-    if (!is_type) return error(msg, "value reference %u is not %s variable", vr, type);
-    if (setting && kind == KIND_OUTPUT) return error(msg, "%s is an output: it cannot be set", name);
-    if (setting && kind == KIND_PARAMETER && !parameters_settable)
-        return error(msg, "%s is a fixed parameter: it can be set only before initialisation mode ends", name);
-    return MODEL_OK;
-}
-
-#define CHECK(type, lookup)                                                                                        \
-    for (i = 0; i < n; i++) {                                                                                      \
-        const type *v = lookup(vr[i]);                                                                             \
-        if (check_access(article, v != NULL, v ? v->name : "", v ? v->kind : KIND_UNUSED, vr[i], setting,          \
-                         parameters_settable, msg) != MODEL_OK)                                                    \
-            return MODEL_ERROR;                                                                                    \
+/* The Python-backed FMU's access rules, checked for all the value references before any is used: a value
+   reference of no variable, setting an output, setting a parameter once initialization has ended. */
+static ModelStatus check_access(Type type, const unsigned int vr[], size_t n, int setting, int parameters_settable,
+                                char *msg) {
+    static const char *const type_names[] = {"a Real", "an Integer", "a Boolean", "a String"};
+    size_t k;
+    for (k = 0; k < n; k++) {
+        const char *name;
+        VariableKind kind;
+        if (!find(type, vr[k], &name, &kind)) {
+            int other = REAL;
+            while (other <= STRING && !find((Type)other, vr[k], &name, &kind)) other++;
+            if (other > STRING) return error(msg, "value reference %u is not a variable of " MODEL_IDENTIFIER, vr[k]);
+            return error(msg, "value reference %u is not %s variable", vr[k], type_names[type]);
+        }
+        if (setting && kind == KIND_OUTPUT) return error(msg, "%s is an output: it cannot be set", name);
+        if (setting && kind == KIND_PARAMETER && !parameters_settable)
+            return error(msg, "%s is a fixed parameter: it can be set only before initialisation mode ends", name);
     }
-
-static ModelStatus check_reals(const unsigned int vr[], size_t n, int setting, int parameters_settable, char *msg) {
-    const char *article = "a Real";
-    size_t i;
-    CHECK(RealVariable, real_variable)
-    return MODEL_OK;
-}
-
-static ModelStatus check_integers(const unsigned int vr[], size_t n, int setting, int parameters_settable, char *msg) {
-    const char *article = "an Integer";
-    size_t i;
-    CHECK(IntegerVariable, integer_variable)
-    return MODEL_OK;
-}
-
-static ModelStatus check_booleans(const unsigned int vr[], size_t n, int setting, int parameters_settable, char *msg) {
-    const char *article = "a Boolean";
-    size_t i;
-    CHECK(BooleanVariable, boolean_variable)
-    return MODEL_OK;
-}
-
-static ModelStatus check_strings(const unsigned int vr[], size_t n, int setting, int parameters_settable, char *msg) {
-    const char *article = "a String";
-    size_t i;
-    CHECK(StringVariable, string_variable)
     return MODEL_OK;
 }
 
 ModelStatus model_get_real(ModelData *m, const unsigned int vr[], size_t n, double value[], char *msg) {
     size_t i;
-    if (check_reals(vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
+    if (check_access(REAL, vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
     for (i = 0; i < n; i++) value[i] = *real_ref(m, vr[i]);
     return MODEL_OK;
 }
@@ -459,14 +444,14 @@ ModelStatus model_get_real(ModelData *m, const unsigned int vr[], size_t n, doub
 ModelStatus model_set_real(ModelData *m, const unsigned int vr[], size_t n, const double value[],
                            int parameters_settable, char *msg) {
     size_t i;
-    if (check_reals(vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
+    if (check_access(REAL, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
     for (i = 0; i < n; i++) *real_ref(m, vr[i]) = value[i];
     return MODEL_OK;
 }
 
 ModelStatus model_get_integer(ModelData *m, const unsigned int vr[], size_t n, int value[], char *msg) {
     size_t i;
-    if (check_integers(vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
+    if (check_access(INTEGER, vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
     for (i = 0; i < n; i++) value[i] = *integer_ref(m, vr[i]);
     return MODEL_OK;
 }
@@ -474,29 +459,29 @@ ModelStatus model_get_integer(ModelData *m, const unsigned int vr[], size_t n, i
 ModelStatus model_set_integer(ModelData *m, const unsigned int vr[], size_t n, const int value[],
                               int parameters_settable, char *msg) {
     size_t i;
-    if (check_integers(vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
+    if (check_access(INTEGER, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
     for (i = 0; i < n; i++) *integer_ref(m, vr[i]) = value[i];
     return MODEL_OK;
 }
 
 ModelStatus model_get_boolean(ModelData *m, const unsigned int vr[], size_t n, int value[], char *msg) {
     size_t i;
-    if (check_booleans(vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
-    for (i = 0; i < n; i++) value[i] = m->tau_saturation;
+    if (check_access(BOOLEAN, vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
+    for (i = 0; i < n; i++) value[i] = *boolean_ref(m, vr[i]);
     return MODEL_OK;
 }
 
 ModelStatus model_set_boolean(ModelData *m, const unsigned int vr[], size_t n, const int value[],
                               int parameters_settable, char *msg) {
     size_t i;
-    if (check_booleans(vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
-    for (i = 0; i < n; i++) m->tau_saturation = value[i] != 0;
+    if (check_access(BOOLEAN, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
+    for (i = 0; i < n; i++) *boolean_ref(m, vr[i]) = value[i] != 0;
     return MODEL_OK;
 }
 
 ModelStatus model_get_string(ModelData *m, const unsigned int vr[], size_t n, const char *value[], char *msg) {
     size_t i;
-    if (check_strings(vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
+    if (check_access(STRING, vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
     for (i = 0; i < n; i++) value[i] = string_value(m, (int)(vr[i] - VR_FIRST_STRING));
     return MODEL_OK;
 }
@@ -504,7 +489,7 @@ ModelStatus model_get_string(ModelData *m, const unsigned int vr[], size_t n, co
 ModelStatus model_set_string(ModelData *m, const unsigned int vr[], size_t n, const char *const value[],
                              int parameters_settable, char *msg) {
     size_t i;
-    if (check_strings(vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
+    if (check_access(STRING, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
     for (i = 0; i < n; i++) {
         const size_t length = strlen(value[i]);
         char *copy = (char *)malloc(length + 1);

@@ -6,17 +6,22 @@ from .documentation import LAW_SECTION, RUN_TRIALS, STYLE, modelica_model, pre, 
 from .native_variables import MODEL_IDENTIFIER
 
 FMU_NAME = f"{MODEL_IDENTIFIER}.fmu"
-PLATFORM_NAMES = {"linux64": "Linux x86-64", "win64": "Windows x86-64",
-                  "darwin64": "macOS (one universal binary for x86-64 and arm64)"}
+TESTED = '<span class="tested">Tested</span>'
+UNTESTED = '<span class="untested">Not tested</span>'
+PLATFORMS = {  # binaries/<platform> -> what it is, how it was tested
+    "linux64": ("Linux x86-64", f"{TESTED} in fmpy, fmusim and a C host"),
+    "win64": ("Windows x86-64", f"{TESTED} under Wine with a C host, against the Linux binary"),
+    "darwin64": ("macOS, one universal binary for x86-64 and arm64", f"{UNTESTED} (nothing here runs it)"),
+}
 
 
 def index_html(model_description, dt, duration, platforms):
     """The page, from the FMU's modelDescription.xml (bytes), its reference's period and length and the
     platforms it has binaries for."""
     samples = round(duration / dt) + 1
-    tested = '<span class="tested">Tested</span>'
-    untested = '<span class="untested">Not tested</span>'
-    binaries = "".join(f"<li><code>binaries/{p}</code>: {PLATFORM_NAMES[p]}</li>" for p in platforms)
+    tested, untested = TESTED, UNTESTED
+    binaries = "".join(f"<li><code>binaries/{p}</code>: {PLATFORMS[p][0]} &mdash; {PLATFORMS[p][1]}</li>"
+                       for p in platforms)
     body = f"""<h1>{MODEL_IDENTIFIER} &mdash; learning feedforward controller for the KUKA LBR iiwa 14</h1>
 <p>An FMI 2.0 Co-Simulation FMU that makes the 7-joint arm follow a joint trajectory better from one
 trial to the next. It measures the arm (inputs <code>q</code>, <code>qd</code>) and commands joint
