@@ -17,7 +17,7 @@ from fmi_hosts import build_host, host_tool, wine, zig
 from fmpy import extract, read_csv, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2OK
+from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK
 from fmpy.validation import validate_fmu
 
 from ilc_fmi.controller.native_build import build_native_controller_fmu
@@ -250,9 +250,11 @@ REFUSALS = {  # case -> the call of the native FMU that refuses it
 
 @pytest.mark.parametrize("case", list(REFUSALS))
 def test_refusals_say_what_the_python_fmu_says_with_fmi2Error(case, controller_fmu, native_fmu, tmp_path):
-    _, python_message = _refusal(controller_fmu, tmp_path, case)
+    python_status, python_message = _refusal(controller_fmu, tmp_path, case)
     status, native_message = _refusal(native_fmu, tmp_path, case)
     assert status == fmi2Error, (status, native_message)
+    # pythonfmu turns an exception into fmi2Fatal; a refused step is fmi2Discard there, to stay recoverable
+    assert python_status == (fmi2Discard if REFUSALS[case] == "fmi2DoStep" else fmi2Fatal)
     # The same sentence, after the FMI function's name; the native FMU names its own model.
     expected = python_message.replace("of ilc_controller", "of ilc_controller_native")
     assert native_message == f"{REFUSALS[case]}: {expected}"
