@@ -141,10 +141,12 @@ CASES = {
     "saturation and per-joint gains": (SATURATING, None),
     "the ellipse's settings, 1 ms host step": (_ellipse_settings(), 1e-3),
     "saturation, 2 ms host step": (SATURATING, 2e-3),
+    "an absurd gain (the learned torque overflows, then is clipped to tau_max)": ({"gamma": 1e308}, None),
 }
 
 
 @pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # numpy in the Python-backed FMU
 def test_trials_agree_with_the_python_fmu(case, controller_fmu, native_fmu, controller_reference,
                                           paper_step_reference, tmp_path):
     settings, step = CASES[case]
