@@ -2,6 +2,7 @@
 and the same learning memories over several trials, the same messages; a valid FMU that runs without Python
 in fmusim, resets, refuses FMU states, builds cached and reproducibly."""
 
+import ctypes
 import os
 import shutil
 import subprocess
@@ -418,3 +419,38 @@ def test_win64_binary_under_wine_runs_trials_like_linux64(native_fmu, controller
         np.testing.assert_allclose(np.load(tmp_path / f"win64_{trial + 1}.npy"),
                                    np.load(tmp_path / f"linux64_{trial + 1}.npy"), rtol=0, atol=TAU_TOLERANCE)
     assert np.abs(results["linux64", 1][:, :7] - results["linux64", 0][:, :7]).max() > 0.0  # trial 1 learned
+
+
+def test_calls_out_of_order_or_with_null_arguments_fail_with_a_message_and_never_crash(native_fmu):
+    c = Controller(native_fmu)
+    f, dll, one = c.fmu, c.fmu.dll, (ctypes.c_uint * 1)(c.vr["reference"])
+    calls = [  # (what, call) on the instantiated FMU; each must return fmi2Error and log why
+        ("a step before initialization", lambda: dll.fmi2DoStep(f.component, ctypes.c_double(0.0),
+                                                                ctypes.c_double(1e-3), 0)),
+        ("a NULL string", lambda: dll.fmi2SetString(f.component, one, 1, (ctypes.c_char_p * 1)(None))),
+        ("a NULL value array", lambda: dll.fmi2GetString(f.component, one, 1, None)),
+        ("terminate before initialization", lambda: dll.fmi2Terminate(f.component)),
+        ("Model Exchange on a Co-Simulation FMU", lambda: dll.fmi2GetDerivatives(ctypes.c_void_p(f.component), None,
+                                                                                 ctypes.c_size_t(0))),
+    ]
+    for what, call in calls:
+        assert call() == fmi2Error, what
+        assert c.message(), what
+        f.reset()
+    dll.fmi2FreeInstance(None)
+    dll.fmi2Instantiate.restype = ctypes.c_void_p
+    guid = c.description.guid.encode()
+    c.log.own("me")
+    assert dll.fmi2Instantiate(b"me", 0, guid, b"file:///nowhere", ctypes.byref(c.log.callbacks), 0, 1) is None
+    assert c.log.last("me") == "fmi2Instantiate: Model Exchange is not supported: the FMU is Co-Simulation only"
+    c.log.release("me")
+    c.start({"reference": "/nonexistent.csv"})  # a failed initialization, then a reset and a good trial
+    with pytest.raises(FMICallException):
+        f.exitInitializationMode()
+    assert c.message().endswith("/nonexistent.csv: cannot read the reference: No such file or directory")
+    f.reset()
+    c.start({})
+    f.exitInitializationMode()
+    f.doStep(0.0, 1e-3)
+    f.terminate()
+    c.free()
