@@ -40,6 +40,15 @@ def controller_fmu(build_dir, controller_reference) -> Path:
 
 
 @pytest.fixture(scope="session")
+def native_controller_fmu(build_dir, controller_reference) -> Path:
+    """ilc_controller_native.fmu (the controller in C) with the short reference bundled, in a folder of its own."""
+    from ilc_fmi.controller import build_native_controller_fmu
+
+    return build_native_controller_fmu(build_dir / "native_controller", controller_reference,
+                                       progress=lambda message: None)
+
+
+@pytest.fixture(scope="session")
 def plant_fmu(build_dir) -> Path:
     """iiwa14.fmu, built (or taken from the cache) once per session."""
     from ilc_fmi.plant import build_plant_fmu

@@ -34,9 +34,8 @@ OUTPUTS = ("tau", "tau_id", "tau_fb", "tau_ilc", "e")
 
 
 @pytest.fixture(scope="module")
-def native_fmu(build_dir, controller_reference, tmp_path_factory):
-    return build_native_controller_fmu(build_dir / "native", controller_reference, progress=lambda message: None,
-                                       cache_dir=tmp_path_factory.mktemp("native_libraries"))
+def native_fmu(native_controller_fmu):
+    return native_controller_fmu
 
 
 @pytest.fixture(scope="module")
@@ -333,9 +332,13 @@ def test_build_is_cached_and_reproducible(native_fmu, controller_reference, tmp_
     again = build_native_controller_fmu(native_fmu.parent, controller_reference, progress=messages.append)
     assert again == native_fmu and messages == ["ilc_controller_native.fmu up to date"]
     assert time.perf_counter() - started < 5.0
-    first = build_native_controller_fmu(tmp_path / "a", controller_reference, force=True, progress=messages.append)
-    second = build_native_controller_fmu(tmp_path / "b", controller_reference, force=True, progress=messages.append)
-    assert first.read_bytes() == second.read_bytes() == native_fmu.read_bytes()
+    # Compiled afresh (an empty library cache) and forced: the same bytes as the session's build.
+    fresh = build_native_controller_fmu(tmp_path / "a", controller_reference, force=True, progress=messages.append,
+                                        cache_dir=tmp_path / "libraries")
+    assert fresh.read_bytes() == native_fmu.read_bytes()
+    forced = build_native_controller_fmu(native_fmu.parent, controller_reference, force=True,
+                                         progress=messages.append)
+    assert forced.read_bytes() == fresh.read_bytes()
 
 
 def test_sources_build_with_fmpy_into_the_same_controller(native_fmu, controller_reference, tmp_path):
