@@ -45,7 +45,8 @@ def _progress(message: str) -> None:
 def _inputs_digest(reference_csv: Path, built) -> str:
     digest = hashlib.sha256()
     paths = [locations.FMU_SRC / name for name in HAND_WRITTEN] + [HERE / name for name in GENERATORS]
-    paths += [HERE.parent / "plant" / name for name in ("c_variables.py", "codegen.py", "model_description.py")]
+    borrowed = ("c_variables.py", "codegen.py", "model_description.py", "variables.py", "build.py")
+    paths += [HERE.parent / "plant" / name for name in borrowed]
     paths += [HERE.parent / "robot" / name for name in ("dynamics.py", "parameters.py", "data.py", "iiwa14.json")]
     paths += [HERE.parent / "toolchain.py"]
     for path in paths:
