@@ -367,12 +367,8 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     Instance *s = (Instance *)c;
     char msg[MODEL_MESSAGE_SIZE];
-    size_t i;
     if (!allowed(s, "fmi2SetString", SETTABLE & ~MODE_CONTINUOUS_TIME)) return fmi2Error;
     CHECK_ARRAYS("fmi2SetString", vr, value)
-    for (i = 0; i < nvr; i++) {
-        if (!value[i]) return fail(s, "fmi2SetString", "value %u is NULL", (unsigned int)i);
-    }
     return model_result(s, "fmi2SetString",
                         model_set_string(&s->m, vr, nvr, value, (s->mode & BEFORE_STARTED) != 0, msg), msg);
 }

@@ -139,8 +139,8 @@ ModelStatus model_set_integer(ModelData *m, const unsigned int vr[], size_t n, c
 ModelStatus model_get_boolean(ModelData *m, const unsigned int vr[], size_t n, int value[], char *msg);
 ModelStatus model_set_boolean(ModelData *m, const unsigned int vr[], size_t n, const int value[],
                               int parameters_settable, char *msg);
-/* Strings: the model copies what it is given; what it returns stays valid until the variable is set,
-   the instance reset or freed. */
+/* Strings: the model copies what it is given (an element may be NULL, which it refuses); what it returns
+   stays valid until the variable is set, the instance reset or freed. */
 ModelStatus model_get_string(ModelData *m, const unsigned int vr[], size_t n, const char *value[], char *msg);
 ModelStatus model_set_string(ModelData *m, const unsigned int vr[], size_t n, const char *const value[],
                              int parameters_settable, char *msg);

@@ -491,6 +491,9 @@ ModelStatus model_set_string(ModelData *m, const unsigned int vr[], size_t n, co
     size_t i;
     if (check_access(STRING, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
     for (i = 0; i < n; i++) {
+        if (!value[i]) return error(msg, "the value of %s is NULL", STRING_VARIABLES[vr[i] - VR_FIRST_STRING].name);
+    }
+    for (i = 0; i < n; i++) {
         const size_t length = strlen(value[i]);
         char *copy = (char *)malloc(length + 1);
         if (!copy) return error(msg, "out of memory for a string of %lu bytes", (unsigned long)length);
