@@ -21,6 +21,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK
 from fmpy.validation import validate_fmu
 
+from ilc_fmi import toolchain
 from ilc_fmi.controller.native_build import build_native_controller_fmu
 from ilc_fmi.fmu_log import fmu_log
 from ilc_fmi.reference_file import Reference, read_reference, write_reference
@@ -457,3 +458,28 @@ def test_calls_out_of_order_or_with_null_arguments_fail_with_a_message_and_never
     f.doStep(0.0, 1e-3)
     f.terminate()
     c.free()
+
+
+NUMBER_SHIM = """#include "law.h"
+__attribute__((visibility("default"))) void t_format(double x, char *text) { law_format_number(x, text); }
+"""
+
+
+def test_numbers_in_messages_are_written_as_python_writes_them(tmp_path):
+    for name in ("law.c", "law.h", "q_filter.c", "q_filter.h"):
+        shutil.copy(ROOT / "fmu_src" / "controller" / name, tmp_path)
+    shutil.copy(ROOT / "fmu_src" / "common" / "internal_names.h", tmp_path)
+    (tmp_path / "shim.c").write_text(NUMBER_SHIM)
+    library = tmp_path / "law.so"
+    toolchain.compile_library(toolchain.NATIVE, tmp_path, ["shim.c", "law.c", "q_filter.c"], library)
+    format_number = ctypes.CDLL(str(library)).t_format
+    format_number.argtypes = (ctypes.c_double, ctypes.c_char_p)
+    rng = np.random.default_rng(12)
+    values = [0.0, -0.0, float("inf"), -float("inf"), float("nan"), 1.0, 400.0, 0.5, 0.1, 1e308, 1e-308, 5e-324,
+              1e16, 9999999999999998.0, 1e15, 0.0001, 0.00001, 123456.789, -2.5, 9.8 / 9664, 2.0**53]
+    values += list(rng.standard_normal(300) * 10.0 ** rng.integers(-30, 30, 300))
+    values += [float(k) for k in rng.integers(-10**6, 10**6, 100)]
+    text = ctypes.create_string_buffer(64)
+    for x in values:
+        format_number(x, text)
+        assert text.value.decode() == repr(float(x)), x
