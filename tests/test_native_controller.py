@@ -483,3 +483,16 @@ def test_numbers_in_messages_are_written_as_python_writes_them(tmp_path):
     for x in values:
         format_number(x, text)
         assert text.value.decode() == repr(float(x)), x
+
+
+def test_the_fmu_compliance_checker_finds_no_error(native_fmu, controller_reference, tmp_path):
+    checker, why = host_tool("fmuCheck.linux64")
+    if checker is None:
+        pytest.skip(why)
+    ref = read_reference(controller_reference)
+    completed = subprocess.run([str(checker), "-h", repr(ref.dt), "-s", repr(float(ref.time[-1])), "-o",
+                                str(tmp_path / "out.csv"), str(native_fmu)], capture_output=True, text=True,
+                               timeout=120, cwd=tmp_path, env={"PATH": "/usr/bin"})
+    report = completed.stdout + completed.stderr
+    assert completed.returncode == 0, report
+    assert "Simulation finished successfully" in report and "\t0 Error(s)" in report, report
