@@ -496,3 +496,46 @@ def test_the_fmu_compliance_checker_finds_no_error(native_fmu, controller_refere
     report = completed.stdout + completed.stderr
     assert completed.returncode == 0, report
     assert "Simulation finished successfully" in report and "\t0 Error(s)" in report, report
+
+
+def _closed_loop(controller_fmu, plant_fmu, ref, tmp_path, label, trials=3):
+    """`trials` trials of the controller on the arm (armature the nominal model lacks): e of every sample."""
+    c, plant = Controller(controller_fmu), Controller(plant_fmu)
+    measured, torque = plant.joints("q") + plant.joints("qd"), plant.joints("tau")
+    inputs, tau, e = c.joints("q") + c.joints("qd"), c.joints("tau"), c.joints("e")
+    start = dict(zip((f"q0[{i}]" for i in JOINTS), ref.q_d[0]))
+    start.update({f"armature[{i}]": a for i, a in zip(JOINTS, (3.4, 3.4, 3.4, 3.4, 1.3, 1.2, 1.2))})
+    errors = []
+    for k in range(trials):
+        c.start({"trial": k, "memory_in": str(tmp_path / f"{label}_{k}.npy") if k else "",
+                 "memory_out": str(tmp_path / f"{label}_{k + 1}.npy")})
+        plant.start(start)
+        c.fmu.setReal(inputs, plant.fmu.getReal(measured))
+        plant.fmu.exitInitializationMode()
+        c.fmu.exitInitializationMode()
+        plant.fmu.setReal(torque, c.fmu.getReal(tau))
+        for n in range(len(ref) - 1):
+            plant.fmu.doStep(n * ref.dt, ref.dt)
+            c.fmu.doStep(n * ref.dt, ref.dt)
+            errors.append(c.fmu.getReal(e))
+            plant.fmu.setReal(torque, c.fmu.getReal(tau))
+            c.fmu.setReal(inputs, plant.fmu.getReal(measured))
+        c.fmu.terminate()
+        plant.fmu.terminate()
+        c.fmu.reset()
+        plant.fmu.reset()
+    c.free()
+    plant.free()
+    return np.array(errors).reshape(trials, len(ref) - 1, 7)
+
+
+def test_closed_loop_on_the_arm_agrees_with_the_python_fmu(controller_fmu, native_fmu, plant_fmu,
+                                                           controller_reference, tmp_path):
+    ref = read_reference(controller_reference)
+    python = _closed_loop(controller_fmu, plant_fmu, ref, tmp_path, "python")
+    native = _closed_loop(native_fmu, plant_fmu, ref, tmp_path, "native")
+    np.testing.assert_allclose(native, python, rtol=0, atol=E_TOLERANCE)
+    np.testing.assert_allclose(np.load(tmp_path / "native_3.npy"), np.load(tmp_path / "python_3.npy"), rtol=0,
+                               atol=TAU_TOLERANCE)
+    rms = np.sqrt(np.mean(native**2, axis=(1, 2)))
+    assert rms[2] < rms[1] < rms[0]  # it learns
