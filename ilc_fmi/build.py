@@ -1,6 +1,7 @@
 """`ilc-fmi build`: the reference, both FMUs and the scenario archives, each remade only when its inputs changed.
 
-    DH table + inertials -> reference.csv -> iiwa14.fmu, ilc_controller.fmu -> scenarios/<name>.ssp
+    DH table + inertials -> reference.csv -> iiwa14.fmu, ilc_controller.fmu, ilc_controller_native.fmu
+                         -> scenarios/<name>.ssp
 """
 
 import hashlib
@@ -9,7 +10,7 @@ from pathlib import Path
 
 from . import build_cache, initial_state, locations, scenario_source, ssp
 from . import reference as reference_module
-from .controller import build_controller_fmu
+from .controller import build_controller_fmu, build_native_controller_fmu
 from .plant import build_plant_fmu
 from .reference_file import read_reference, write_reference
 from .robot import data, kinematics
@@ -51,11 +52,12 @@ def build_reference(build_dir, echo=print):
     return target
 
 
-def build_scenario(source, build_dir, plant_fmu, controller_fmu, reference_csv, echo=print):
+def build_scenario(source, build_dir, plant_fmu, controller_fmu, native_controller_fmu, reference_csv, echo=print):
     source = Path(source)
     archive = locations.archive_path(source, build_dir)
     archive.parent.mkdir(parents=True, exist_ok=True)
     key = _digest(source.read_bytes(), plant_fmu.read_bytes(), controller_fmu.read_bytes(),
+                  native_controller_fmu.read_bytes(),
                   reference_csv.read_bytes(), inspect.getsource(scenario_source), inspect.getsource(ssp),
                   inspect.getsource(initial_state))
     keys = build_dir / "scenario-keys"
@@ -66,7 +68,8 @@ def build_scenario(source, build_dir, plant_fmu, controller_fmu, reference_csv, 
             raise ssp.ScenarioError(
                 f"{archive}: changed since it was packed from {source.name} (or was not packed by ilc-fmi); "
                 f"to keep it, rename it and run that file; to pack {source.name} again, delete it")
-        scenario_source.build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive)
+        scenario_source.build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive,
+                                       native_controller_fmu=native_controller_fmu)
 
     made = _cached(archive, keys / f"{source.stem}.stamp", key, make)
     echo(f"scenario {source.stem}: {'packed' if made else 'up to date'} ({archive})")
@@ -85,18 +88,21 @@ def build_all(build_dir=BUILD_DIR, sources=None, echo=print, failed=None):
     plant_fmu = build_plant_fmu(build_dir, progress=plant_progress)
     # for other tools; the scenarios use FMI 2.0
     plant_fmu3 = build_plant_fmu(build_dir, fmi_version="3.0", progress=plant_progress)
-    controller_fmu = build_controller_fmu(build_dir, reference_csv, progress=lambda line: echo(f"controller: {line}"))
+    controller_progress = lambda line: echo(f"controller: {line}")  # noqa: E731
+    controller_fmu = build_controller_fmu(build_dir, reference_csv, progress=controller_progress)
+    native_controller_fmu = build_native_controller_fmu(build_dir, reference_csv, progress=controller_progress)
     sources = sorted(SCENARIO_DIR.glob("*.toml")) if sources is None else sources
     archives = []
     for source in sources:
         try:
-            archives.append(build_scenario(source, build_dir, plant_fmu, controller_fmu, reference_csv, echo))
+            archives.append(build_scenario(source, build_dir, plant_fmu, controller_fmu, native_controller_fmu,
+                                           reference_csv, echo))
         except ssp.ScenarioError as err:
             if failed is None:
                 raise
             failed.append(err)
     return {"reference": reference_csv, "plant": plant_fmu, "plant_fmi3": plant_fmu3, "controller": controller_fmu,
-            "scenarios": archives}
+            "controller_native": native_controller_fmu, "scenarios": archives}
 
 
 def format_table_ii(reference_csv):

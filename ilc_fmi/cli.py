@@ -145,7 +145,8 @@ def parser():
     build = sub.add_parser("build", parents=[common],
                            help="generate, compile and pack the FMUs and the scenario archives",
                            description="Generate the ellipse reference, generate C code from the CasADi model "
-                           "and compile iiwa14.fmu, pack ilc_controller.fmu, and pack each scenarios/*.toml "
+                           "and compile iiwa14.fmu, pack ilc_controller.fmu (Python-backed) and compile "
+                           "ilc_controller_native.fmu (C), and pack each scenarios/*.toml "
                            "into scenarios/<name>.ssp. Cached: only what changed is rebuilt.")
     build.add_argument("scenarios", nargs="*", help="scenario sources to pack (default: scenarios/*.toml)")
     build.set_defaults(run=_build)

@@ -8,6 +8,8 @@ A source names FMU parameters directly, per component, with a few conveniences:
                  initial_offset_deg = [7]           -> q0 = q_d(0) + offset (default: no offset)
                  initial_velocity_offset_deg_s = [7] -> qd0 = qd_d(0) + offset (default: no offset)
     [controller] nominal_set = "drake"              -> the nominal model's inertial parameters
+                 implementation = "native"          -> pack ilc_controller_native.fmu (C, no Python)
+                                                       instead of the Python-backed ilc_controller.fmu
     [trials]     count, seed, stop_max_error_deg, floor,
                  start = "settled"                  -> every trial starts at rest where the controller
                                                        holds q_d(0) (ilc_fmi.initial_state); the
@@ -53,7 +55,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-PLANT_FMU, CONTROLLER_FMU = "resources/iiwa14.fmu", "resources/ilc_controller.fmu"
+PLANT_FMU = "resources/iiwa14.fmu"
+# The controller FMU of each implementation, as packed in the archive.
+CONTROLLER_FMUS = {"python": "resources/ilc_controller.fmu", "native": "resources/ilc_controller_native.fmu"}
 REFERENCE = "resources/reference.csv"
 PACKED_MARK = b"ilc-fmi scenario archive, content sha256 "  # the archive's zip comment, then the digest
 LINKS = [("plant", f"{s}[{i}]", "controller", f"{s}[{i}]") for s in ("q", "qd") for i in range(1, 8)] + [
@@ -191,10 +195,29 @@ def _connectors(model_description):
             for v in model_description.modelVariables if v.causality in ("input", "output")]
 
 
-def build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive):
-    """Pack the scenario `source` (TOML) with the FMUs and the reference into `archive` (.ssp)."""
+def _implementation(controller_table, where):
+    """Which controller FMU the scenario runs: [controller] implementation, "python" by default."""
+    implementation = controller_table.pop("implementation", "python")
+    if implementation not in CONTROLLER_FMUS:
+        raise ScenarioError(f"{where}.implementation: is {implementation!r}; one of "
+                            f"{', '.join(repr(k) for k in CONTROLLER_FMUS)}")
+    return implementation
+
+
+def build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive, native_controller_fmu=None):
+    """Pack the scenario `source` (TOML) with the FMUs and the reference into `archive` (.ssp).
+
+    `controller_fmu` is the Python-backed controller, `native_controller_fmu` the C one; the source's
+    [controller] implementation chooses which goes into the archive."""
     source = Path(source)
     spec = read_source(source)
+    controller_table = dict(spec.get("controller", {}))
+    implementation = _implementation(controller_table, f"{source}: [controller]")
+    if implementation == "native":
+        if native_controller_fmu is None:
+            raise ScenarioError(f"{source}: [controller].implementation = 'native' needs ilc_controller_native.fmu, "
+                                "which was not built")
+        controller_fmu = native_controller_fmu
     name = check_identifier(spec.get("name", source.stem), "name", str(source))
     reference = read_reference(reference_csv)
     trials = _trial_settings(spec.get("trials", {}), f"{source}: [trials]")
@@ -212,7 +235,7 @@ def build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive):
         raise ScenarioError(f"{source}: [plant].{err}") from None
     # The seed goes into the plant's parameter set too, so that other SSP tools run the same disturbance.
     plant_values = dict(initial_state, seed=trials.seed, **_expand(plant_table, f"{source}: [plant]", ""))
-    controller_values = _expand(spec.get("controller", {}), f"{source}: [controller]", "nominal.")
+    controller_values = _expand(controller_table, f"{source}: [controller]", "nominal.")
     if trials.start == "settled":
         plant_values.update(_settled_initial_state(plant_values, plant_md, controller_values, controller_md,
                                                    reference, f"{source}: [plant]"))
@@ -224,7 +247,8 @@ def build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive):
         description=" ".join(spec.get("description", "").split()),
         components=[
             Component("plant", PLANT_FMU, _connectors(plant_md), ["resources/plant.ssv"]),
-            Component("controller", CONTROLLER_FMU, _connectors(controller_md), ["resources/controller.ssv"]),
+            Component("controller", CONTROLLER_FMUS[implementation], _connectors(controller_md),
+                      ["resources/controller.ssv"]),
         ],
         connections=[Connection(*link) for link in LINKS],
         start_time=0.0,
@@ -237,7 +261,7 @@ def build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive):
         "resources/plant.ssv": to_bytes(ssv_tree(plant_set)),
         "resources/controller.ssv": to_bytes(ssv_tree(controller_set)),
         PLANT_FMU: Path(plant_fmu).read_bytes(),
-        CONTROLLER_FMU: Path(controller_fmu).read_bytes(),
+        CONTROLLER_FMUS[implementation]: Path(controller_fmu).read_bytes(),
         REFERENCE: Path(reference_csv).read_bytes(),
     }
     write_zip(archive, files, comment=PACKED_MARK + content_digest(member_digests(files)).encode())

@@ -229,5 +229,6 @@ def test_the_readme_lists_every_scenario_key():
     keys = [f"`{k}`" for k in SECTIONS if k in ("name", "description")]
     keys += [f"`[trials] {f.name}`" for f in fields(TrialSettings)]
     keys += ["`[plant] inertial_set`", "`[plant] initial_offset_deg`", "`[plant] initial_velocity_offset_deg_s`",
-             "`[controller] nominal_set`", "`[plant] NAME = value`", "`[controller] NAME = value`"]
+             "`[controller] nominal_set`", "`[controller] implementation`", "`[plant] NAME = value`",
+             "`[controller] NAME = value`"]
     assert [k for k in keys if k not in table] == []

@@ -119,6 +119,9 @@ def test_a_diverging_trial_stops_cleanly_and_keeps_earlier_trials(make_short_arc
     (("[plant]", "[plant]\nseed = 3"), "[plant].seed: the seed is a trial setting"),
     (('inertial_set = "ifl_camp"', "inertial_set = 3"), "inertial_set: names an inertial set, has 3"),
     (('name = "short"', 'name = "../../x"'), "name '../../x' is not a name"),
+    (("[controller]", '[controller]\nimplementation = "c"'), "[controller].implementation: is 'c'; one of 'python'"),
+    # given no native controller FMU to pack
+    (("[controller]", '[controller]\nimplementation = "native"'), "needs ilc_controller_native.fmu"),
 ])
 def test_a_bad_scenario_source_names_file_and_key(tmp_path, plant_fmu, controller_fmu, controller_reference,
                                                   edit, message):
