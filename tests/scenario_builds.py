@@ -41,6 +41,26 @@ def full_build(tmp_path_factory):
     return built
 
 
+def native_twin(source, folder):
+    """A copy of a scenario source, in `folder`, that runs the native controller."""
+    text = Path(source).read_text()
+    if text.count("\n[controller]\n") != 1:
+        raise ValueError(f"{source}: expected one [controller] table")
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    twin = Path(folder) / Path(source).name
+    twin.write_text(text.replace("\n[controller]\n", '\n[controller]\nimplementation = "native"\n'))
+    return twin
+
+
+@pytest.fixture(scope="session")
+def native_archives(full_build, tmp_path_factory):
+    """`ellipse` and `ideal` with the native controller: {name: .ssp}, built with full_build's FMUs."""
+    folder = tmp_path_factory.mktemp("native_scenarios")
+    twins = [native_twin(SCENARIO_DIR / f"{name}.toml", folder) for name in ("ellipse", "ideal")]
+    built = build_all(Path(full_build["reference"]).parent, twins, echo=lambda line: None)
+    return {Path(a).stem: a for a in built["scenarios"]}
+
+
 @pytest.fixture(scope="session")
 def make_short_archive(tmp_path_factory, plant_fmu, controller_fmu, controller_reference):
     """Factory: an .ssp archive from TOML text (default: SHORT_SOURCE) on the 0.3 s reference."""

@@ -1,4 +1,5 @@
-"""The noise-free ellipse (`ideal`) learned with the host stepping at 1, 0.5 and 2 ms instead of 9.8/9664 s.
+"""The noise-free ellipse (`ideal`) learned with the host stepping at 1, 0.5 and 2 ms instead of 9.8/9664 s,
+with either controller FMU.
 
 Both FMUs run under the project's master on the grid n h; the controller resamples the reference onto it.
 What the sampling explains: the controller answers one sample late, so the loop's delay is h, and the
@@ -13,7 +14,7 @@ import tempfile
 import numpy as np
 import pytest
 from fmpy.util import read_csv
-from scenario_builds import SHORT_SOURCE, full_build, make_short_archive  # noqa: F401  (fixtures)
+from scenario_builds import SHORT_SOURCE, full_build, make_short_archive, native_archives  # noqa: F401  (fixtures)
 
 from ilc_fmi.controller import resample
 from ilc_fmi.master import Master
@@ -44,14 +45,22 @@ def learned_errors(archive, step):
 
 
 @pytest.fixture(scope="module")
-def native(full_build):  # noqa: F811
-    return learned_errors(full_build["archive"]["ideal"], None)
+def ideal(full_build, native_archives):  # noqa: F811
+    """The `ideal` archive with each controller FMU."""
+    return {"python": full_build["archive"]["ideal"], "native": native_archives["ideal"]}
 
 
+@pytest.fixture(scope="module")
+def on_reference_grid(ideal):
+    return {controller: learned_errors(archive, None) for controller, archive in ideal.items()}
+
+
+@pytest.mark.parametrize("controller", ["python", "native"])
 @pytest.mark.parametrize("step", STEPS)
-def test_learned_error_on_another_step_differs_only_as_the_sampling_explains(full_build, native, step):  # noqa: F811
-    time0, errors0, dt = native
-    time, errors, _ = learned_errors(full_build["archive"]["ideal"], step)
+def test_learned_error_on_another_step_differs_only_as_the_sampling_explains(ideal, on_reference_grid, step,
+                                                                             controller):
+    time0, errors0, dt = on_reference_grid[controller]
+    time, errors, _ = learned_errors(ideal[controller], step)
     change_ms = abs(step - dt) * 1e3
     rms = [np.sqrt(np.mean(e**2)) for e in errors]
     rms0 = [np.sqrt(np.mean(e**2)) for e in errors0]

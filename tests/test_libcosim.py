@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scenario_builds import full_build  # noqa: F401  (fixture)
+from scenario_builds import full_build, native_archives  # noqa: F401  (fixtures)
 
 from ilc_fmi.master import Master
 from ilc_fmi.scenario import load_scenario
@@ -14,12 +14,15 @@ from ilc_fmi.scenario import load_scenario
 pytest.importorskip("libcosimpy")
 
 
-def test_libcosim_runs_trial_0_of_the_ellipse_like_our_master(full_build, tmp_path):  # noqa: F811
-    """libcosim steps in whole nanoseconds (9.8/9664 s truncates to 1014072 ns), so our master runs on that
-    same time grid here. With the same coupling (Jacobi, exchange after each step, the same initialisation)
-    and the same FMUs the joint angles must agree to the last bit; the tolerance only allows for a
-    different summation order in a future libcosim (1e-12 rad, far below any physical effect)."""
-    archive = full_build["archive"]["ellipse"]
+@pytest.mark.parametrize("controller", ["python", "native"])
+def test_libcosim_runs_trial_0_of_the_ellipse_like_our_master(full_build, native_archives, tmp_path,  # noqa: F811
+                                                               controller):
+    """With either controller FMU. libcosim steps in whole nanoseconds (9.8/9664 s truncates to 1014072 ns),
+    so our master runs on that same time grid here. With the same coupling (Jacobi, exchange after each
+    step, the same initialisation) and the same FMUs the joint angles must agree to the last bit; the
+    tolerance only allows for a different summation order in a future libcosim (1e-12 rad, far below any
+    physical effect)."""
+    archive = full_build["archive"]["ellipse"] if controller == "python" else native_archives["ellipse"]
     steps = 9664
     out = tmp_path / "q_libcosim.npy"
     script = Path(__file__).with_name("libcosim_trial.py")
