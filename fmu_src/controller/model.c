@@ -366,26 +366,28 @@ static ModelStatus fix_grid(ModelData *m, double t0, double h, char *msg) {
     return MODEL_OK;
 }
 
-/* The sample k of the communication point t0 = k h; refused off the fixed step or grid. */
+/* The sample k of the communication point t0 = k dt; refused off the fixed step or grid. The numbers of a
+   message are formatted only when there is one: as Python's repr, that costs more than the step itself. */
 static ModelStatus grid_index(const ModelData *m, double t0, double h, size_t *k, char *msg) {
     const double dt = m->trial_data.dt, x = t0 / dt, nearest = nearbyint(x);
     char step[32], fixed[32], at[32], end[32];
+    const int wrong_step = fabs(h - dt) > STEP_TOLERANCE * dt, off_grid = fabs(x - nearest) > GRID_TOLERANCE;
+    const int outside = !(nearest >= 0.0 && nearest < (double)m->trial_data.n);
+    if (!wrong_step && !off_grid && !outside) {
+        *k = (size_t)nearest;
+        return MODEL_OK;
+    }
     law_format_number(h, step);
     law_format_number(dt, fixed);
     law_format_number(t0, at);
-    if (fabs(h - dt) > STEP_TOLERANCE * dt)
+    if (wrong_step)
         return error(msg,
                      "communication step %s s differs from this trial's fixed step %s s, set by its first step: the "
                      "controller needs one fixed communication step per trial",
                      step, fixed);
-    if (fabs(x - nearest) > GRID_TOLERANCE)
-        return error(msg, "communication point %s s is not on the trial's grid n * %s s", at, fixed);
-    if (!(nearest >= 0.0 && nearest < (double)m->trial_data.n)) {
-        law_format_number((double)(m->trial_data.n - 1) * dt, end);
-        return error(msg, "communication point %s s is outside the reference [0, %s] s", at, end);
-    }
-    *k = (size_t)nearest;
-    return MODEL_OK;
+    if (off_grid) return error(msg, "communication point %s s is not on the trial's grid n * %s s", at, fixed);
+    law_format_number((double)(m->trial_data.n - 1) * dt, end);
+    return error(msg, "communication point %s s is outside the reference [0, %s] s", at, end);
 }
 
 ModelStatus model_do_step(ModelData *m, double t0, double h, char *msg) {
