@@ -11,7 +11,7 @@ import platform
 from importlib.metadata import version
 
 from . import build, dynamics, learning, platforms, scaling, sweep, trial
-from .common import built
+from .common import NATIVE_TWINS, built
 
 GROUPS = ("dynamics", "trial", "scaling", "build", "platforms", "learning", "sweep")
 
@@ -46,7 +46,9 @@ def main(argv=None):
     if "dynamics" in groups:
         dynamics.run(result["plant"], count=1000 if args.quick else 10_000)
     if "trial" in groups:
-        trial.run(archive, repeats=1 if args.quick else 3)
+        archives = {(name, controller): result["scenarios" if controller == "python" else "native"][name]
+                    for name in NATIVE_TWINS for controller in trial.CONTROLLERS}
+        trial.run(archives, repeats=1 if args.quick else 3)
     if "scaling" in groups:
         scaling.run(result, lengths=(1, 4) if args.quick else (1, 4, 16),
                     trial_counts=(1, 5) if args.quick else (1, 10, 50))

@@ -35,6 +35,7 @@ def run(archive, trials=50, echo=print):
         cached = time.perf_counter() - start
         echo(f"build: cold {cold:.1f} s, cached {cached:.2f} s ({cold / cached:.0f}x faster)")
         echo(f"sizes: iiwa14.fmu {_size(built['plant'])}, ilc_controller.fmu {_size(built['controller'])}, "
+             f"ilc_controller_native.fmu {_size(built['controller_native'])}, "
              f"reference.csv {_size(built['reference'])}, "
              + ", ".join(f"{Path(a).name} {_size(a)}" for a in built["scenarios"]))
 

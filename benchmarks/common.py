@@ -6,7 +6,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ilc_fmi.build import build_all
+from ilc_fmi.build import SCENARIO_DIR, build_all
 from ilc_fmi.master import Master
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.scenario import load_scenario
@@ -19,23 +19,31 @@ ELLIPSE_PLANT = dict(armature=[3.4, 3.4, 3.4, 3.4, 1.3, 1.2, 1.2], damping=[0.5]
 ROOT = Path(__file__).resolve().parents[1]  # where `python -m benchmarks...` runs
 
 
-def _pinocchio_reference():
-    """The tests' Pinocchio model of the arm: the peer here is the same model the tests check against."""
-    spec = importlib.util.spec_from_file_location("pinocchio_reference", ROOT / "tests" / "pinocchio_reference.py")
+def _tests_module(name):
+    """A helper module of the tests: the peers here are the ones the tests check against."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tests" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-pinocchio_model = _pinocchio_reference().build_model
+pinocchio_model = _tests_module("pinocchio_reference").build_model
+native_twin = _tests_module("scenario_builds").native_twin  # a scenario source, run by the native controller
 
 
 def built():
     """The repository's build (`ilc-fmi build`): {"reference", "plant", "plant_fmi3", "controller",
-    "scenarios": {name: .ssp}}."""
+    "controller_native", "scenarios": {name: .ssp}, "native": {name: .ssp of the scenario with the native
+    controller}} (the native twins of `ellipse` and `ideal`, built beside the build's other outputs)."""
     result = build_all(echo=lambda line: None)
     result["scenarios"] = {Path(a).stem: Path(a) for a in result["scenarios"]}
+    build_dir = Path(result["reference"]).parent
+    twins = [native_twin(SCENARIO_DIR / f"{name}.toml", build_dir / "benchmark-scenarios") for name in NATIVE_TWINS]
+    result["native"] = {Path(a).stem: Path(a) for a in build_all(build_dir, twins, echo=lambda line: None)["scenarios"]}
     return result
+
+
+NATIVE_TWINS = ("ellipse", "ideal")
 
 
 def median_time(function, repeats):

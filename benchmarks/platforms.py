@@ -114,7 +114,7 @@ def run(result, first=True, echo=print):
     echo("## 5. Platforms: cross builds, sizes, win64 under Wine")
     _build_times(first, echo)
     echo("")
-    _sizes([result["plant"], result["plant_fmi3"]], echo)
+    _sizes([result["plant"], result["plant_fmi3"], result["controller_native"]], echo)
     echo("")
     _wine(result["plant"], echo)
     echo("")

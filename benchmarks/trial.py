@@ -1,5 +1,8 @@
-"""Group 2: one closed-loop trial of the ellipse, our master against libcosim and a plain Python loop.
+"""Group 2: one closed-loop trial, our master against libcosim and a plain Python loop, per controller.
 
+On `ellipse` and on `ideal` (the scenario closest to what the hand-written loop computes: no
+friction step, platform, sensor or communication effects), each with the Python-backed and the
+native controller FMU:
 - ours: `Master.run_trial` on the archive; the first trial of a process (it also reads the reference
   and computes tau_id) and later trials (median);
 - libcosim on the same archive, in a process of its own (it steps whole nanoseconds: the same
@@ -12,6 +15,7 @@ the master's share. libcosim's own overhead is estimated as its stepping time mi
 time measured in our loop (an estimate: libcosim need not make the same FMI calls as we do).
 """
 
+import functools
 import json
 import subprocess
 import sys
@@ -21,33 +25,54 @@ from . import python_loop
 from .common import ROOT, Trials, median_time
 
 
-def _timed(function, totals, key):
+def _timed(function, totals, key, calls=None):
     def timed(*args):
         start = time.perf_counter()
         try:
             return function(*args)
         finally:
             totals[key] += time.perf_counter() - start
+            if calls is not None:
+                calls[0] += 1
 
     return timed
+
+
+def _timer_cost(repeats=200_000):
+    """Seconds a timer adds to one call: a timed no-op against a plain one."""
+    def noop(*args):
+        return None
+
+    scratch = {"x": 0.0}
+    timed = _timed(noop, scratch, "x", [0])
+    start = time.perf_counter()
+    for _ in range(repeats):
+        timed(1, 2)
+    with_timer = time.perf_counter() - start
+    start = time.perf_counter()
+    for _ in range(repeats):
+        noop(1, 2)
+    return max(with_timer - (time.perf_counter() - start), 0.0) / repeats
 
 
 def _where_the_time_goes(trials):
     """Seconds per part of one trial with timers put around the master's calls (for good: run it last)."""
     master = trials.master
     totals = dict.fromkeys(("plant", "controller", "start"), 0.0)
+    calls = [0]
     owner = {master.plant.fmu.component: "plant", master.controller.fmu.component: "controller"}
     for instance, key in ((master.plant, "plant"), (master.controller, "controller")):
-        instance.do_step = _timed(instance.do_step, totals, key)
+        instance.do_step = _timed(instance.do_step, totals, key, calls)
     ports = master._outputs + [port for port, _, _ in master._inputs]
     for port in ports:
-        port.read = _timed(port.read, totals, owner[port.component])
-        port.set = _timed(port.set, totals, owner[port.component])
+        port.read = _timed(port.read, totals, owner[port.component], calls)
+        port.set = _timed(port.set, totals, owner[port.component], calls)
     master._start = _timed(master._start, totals, "start")
     start = time.perf_counter()
     trials.run(0)
     wall = time.perf_counter() - start
     totals["master"] = wall - sum(totals.values())
+    totals["timers"] = calls[0] * _timer_cost()  # what the timers themselves add, counted in the master's share
     return wall, totals
 
 
@@ -57,43 +82,64 @@ def _libcosim(archive, steps):
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def run(archive, repeats=3, echo=print):
+CONTROLLERS = ("python", "native")
+
+
+def _one(archive, repeats):
+    """Our master on one archive: first trial of a process, later trials (median), the instrumented trial."""
     with Trials(archive) as trials:
-        reference = trials.reference
-        steps, duration = len(reference) - 1, float(reference.time[-1])
         start = time.perf_counter()
         trials.run(0)
         first = time.perf_counter() - start
         ours = median_time(lambda: trials.run(0), repeats)
         instrumented, parts = _where_the_time_goes(trials)
-    libcosim = _libcosim(archive, steps)
-    python = median_time(lambda: python_loop.run_trial(reference), 1)
+        reference = trials.reference
+    return {"first": first, "ours": ours, "instrumented": instrumented, "parts": parts, "reference": reference}
 
-    echo(f"## 2. One trial: {duration} s, {steps} steps ({archive.name}, trial 0)")
-    echo("| | wall | real-time factor | / ours |")
-    echo("|---|---:|---:|---:|")
-    rows = (
-        (f"ours, later trials (median of {repeats})", ours),
-        ("ours, first trial of a process", first),
-        ("libcosim, stepping", libcosim["steps_s"]),
-        ("libcosim, loading and initialising", libcosim["load_s"]),
-        ("Python loop, Pinocchio aba + RK4, no FMUs", python),
-    )
-    for label, wall in rows:
-        echo(f"| {label} | {wall:.3f} s | {duration / wall:.1f} | {wall / ours:.2f} |")
-    echo("")
-    echo(f"Where the time goes, one instrumented trial of ours ({instrumented:.3f} s):")
-    echo("| part | s | share | us per step |")
-    echo("|---|---:|---:|---:|")
-    labels = {"plant": "plant FMU calls", "controller": "controller FMU calls",
-              "start": "trial start (reset, parameters, initialisation)", "master": "master loop, own"}
-    for key, label in labels.items():
-        echo(f"| {label} | {parts[key]:.3f} | {parts[key] / instrumented:.0%} | {parts[key] / steps * 1e6:.1f} |")
-    fmu_work = parts["plant"] + parts["controller"]
-    libcosim_own = libcosim["steps_s"] - fmu_work
-    echo(f"Master's own time per step: ours {parts['master'] / steps * 1e6:.1f} us, libcosim about "
-         f"{libcosim_own / steps * 1e6:.1f} us (its stepping time minus our FMU time); "
-         f"ratio {parts['master'] / libcosim_own:.2f}" if libcosim_own > 0 else
-         "libcosim's stepping took less than our FMU time: its own overhead is below what this can resolve")
-    echo("")
-    return {"ours": ours, "first": first, "libcosim": libcosim, "python": python, "parts": parts}
+
+def run(archives, repeats=3, echo=print):
+    """archives: {(scenario, controller): .ssp} for controller in CONTROLLERS, per scenario."""
+    figures, python = {}, None
+    for scenario in dict.fromkeys(name for name, _ in archives):
+        measured = {c: _one(archives[scenario, c], repeats) for c in CONTROLLERS}
+        reference = measured["python"]["reference"]
+        steps, duration = len(reference) - 1, float(reference.time[-1])
+        libcosim = {c: _libcosim(archives[scenario, c], steps) for c in CONTROLLERS}
+        if python is None:  # the loop's model is its own: the same work for every scenario
+            python = median_time(functools.partial(python_loop.run_trial, reference), 1)
+        figures[scenario] = {"measured": measured, "libcosim": libcosim, "python": python}
+
+        echo(f"## 2. One trial: {duration} s, {steps} steps ({scenario}, trial 0)")
+        echo("| | wall | real-time factor | / hand-written loop |")
+        echo("|---|---:|---:|---:|")
+        rows = []
+        for c in CONTROLLERS:
+            label = {"python": "Python-backed", "native": "native"}[c]
+            rows += [(f"ours, {label} controller, later trials (median of {repeats})", measured[c]["ours"]),
+                     (f"ours, {label} controller, first trial of a process", measured[c]["first"]),
+                     (f"libcosim, {label} controller, stepping", libcosim[c]["steps_s"])]
+        rows.append(("hand-written loop: Python, Pinocchio aba + RK4, no FMUs", python))
+        for label, wall in rows:
+            echo(f"| {label} | {wall:.3f} s | {duration / wall:.1f} | {wall / python:.2f} |")
+        echo("")
+        echo("Where the time goes, one instrumented trial of ours per controller (us per step):")
+        echo("| part | " + " | ".join(f"{c} controller" for c in CONTROLLERS) + " |")
+        echo("|---|" + "---:|" * len(CONTROLLERS))
+        labels = {"plant": "plant FMU calls", "controller": "controller FMU calls",
+                  "start": "trial start (reset, parameters, initialisation)", "master": "master loop, own"}
+        for key, label in labels.items():
+            cells = [f"{measured[c]['parts'][key] / steps * 1e6:.1f}" for c in CONTROLLERS]
+            echo(f"| {label} | " + " | ".join(cells) + " |")
+        cells = [f"{(measured[c]['parts']['master'] - measured[c]['parts']['timers']) / steps * 1e6:.1f}"
+                 for c in CONTROLLERS]
+        echo("| master loop, own, less what the timers add | " + " | ".join(cells) + " |")
+        cells = [f"{measured[c]['instrumented'] / steps * 1e6:.1f}" for c in CONTROLLERS]
+        echo("| whole trial | " + " | ".join(cells) + " |")
+        for c in CONTROLLERS:
+            parts = measured[c]["parts"]
+            libcosim_own = libcosim[c]["steps_s"] - parts["plant"] - parts["controller"]
+            echo(f"{c} controller: master's own time per step ours {parts['master'] / steps * 1e6:.1f} us, libcosim "
+                 f"about {libcosim_own / steps * 1e6:.1f} us (its stepping time minus our FMU time)"
+                 if libcosim_own > 0 else f"{c} controller: libcosim's stepping took less than our FMU time")
+        echo("")
+    return figures
