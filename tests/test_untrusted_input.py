@@ -167,22 +167,25 @@ def test_the_default_folder_of_another_archive_with_the_same_name_is_not_taken_o
 
 
 def test_a_hand_edited_archive_beside_its_source_is_not_packed_away(tmp_path, plant_fmu, controller_fmu,
-                                                                    controller_reference):
+                                                                    native_controller_fmu, controller_reference):
     source = tmp_path / "exp.toml"
     source.write_text(SHORT_SOURCE)
-    archive = build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, controller_reference,
-                                   echo=quiet)
+    archive = build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, native_controller_fmu,
+                                   controller_reference, echo=quiet)
     edited = rewrite_member(archive, CONTROLLER_SSV, replace_text('<ssv:Real value="1.0"/>', '<ssv:Real value="0.5"/>'),
                             tmp_path / "edited.ssp")
     os.replace(edited, archive)
     kept = archive.read_bytes()
     with pytest.raises(ScenarioError, match="changed since it was packed from exp.toml"):
-        build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, controller_reference, echo=quiet)
+        build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, native_controller_fmu,
+                            controller_reference, echo=quiet)
     assert archive.read_bytes() == kept
     archive.unlink()  # deleted, it is packed again; and an archive we packed is re-packed when its source changes
-    build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, controller_reference, echo=quiet)
+    build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, native_controller_fmu,
+                            controller_reference, echo=quiet)
     source.write_text(SHORT_SOURCE.replace("gamma = 1.0", "gamma = 0.9"))
-    build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, controller_reference, echo=quiet)
+    build.build_scenario(source, tmp_path / "build", plant_fmu, controller_fmu, native_controller_fmu,
+                            controller_reference, echo=quiet)
     assert b"0.9" in zipfile.ZipFile(archive).read(CONTROLLER_SSV)
 
 
