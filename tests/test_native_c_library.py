@@ -482,7 +482,20 @@ COMMA_DECIMAL_LOCALES = [b"de_DE.UTF-8", b"de_DE.utf8", b"fr_FR.UTF-8", b"fr_FR.
                          b"es_ES.UTF-8", b"ru_RU.UTF-8", b"de_DE"]
 
 
-def test_numbers_do_not_depend_on_the_process_locale(lib, tmp_path):
+def _compiled_comma_locale(tmp_path, monkeypatch):
+    """de_DE.UTF-8 compiled by glibc's localedef into tmp_path and found through LOCPATH (read by setlocale)."""
+    localedef = shutil.which("localedef")
+    if localedef is None:
+        return False
+    done = subprocess.run([localedef, "-i", "de_DE", "-f", "UTF-8", str(tmp_path / "de_DE.UTF-8")],
+                          capture_output=True, timeout=60)
+    if done.returncode != 0 or not (tmp_path / "de_DE.UTF-8").is_dir():
+        return False
+    monkeypatch.setenv("LOCPATH", str(tmp_path))
+    return True
+
+
+def test_numbers_do_not_depend_on_the_process_locale(lib, tmp_path, monkeypatch):
     libc = ctypes.CDLL(None)
     libc.setlocale.restype = ctypes.c_char_p
     libc.setlocale.argtypes = [ctypes.c_int, ctypes.c_char_p]
@@ -496,7 +509,8 @@ def test_numbers_do_not_depend_on_the_process_locale(lib, tmp_path):
             if libc.setlocale(lc_all, name) is not None:
                 break
         else:
-            pytest.skip("no comma-decimal locale installed")
+            if not _compiled_comma_locale(tmp_path, monkeypatch) or libc.setlocale(lc_all, b"de_DE.UTF-8") is None:
+                pytest.skip("no comma-decimal locale installed, and localedef could not make one")
         buffer = ctypes.create_string_buffer(32)
         libc.snprintf(buffer, 32, b"%.1f", ctypes.c_double(0.5))
         assert buffer.value == b"0,5"  # the locale is in force for the C library
