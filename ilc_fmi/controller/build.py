@@ -29,14 +29,12 @@ import casadi as ca
 
 from .. import build_cache
 from ..reference_file import read_reference
-from ..robot.data import load_robot
 from ..robot.dynamics import dynamics_functions
-from ..robot.parameters import PARAMETERS, parameter_vector
 from ..zip_archive import write_zip
 from . import documentation, law, memory, resample
+from .variables import BASE_UNITS, NOMINAL_SET, model_variables
 
 FMU_NAME = "ilc_controller.fmu"
-NOMINAL_SET = "drake"
 HERE = Path(__file__).parent
 SLAVE = HERE / "slave.py"
 LIBRARY = "ilc_controller_lib"
@@ -54,8 +52,10 @@ def build_controller_fmu(build_dir: Path, reference_csv: Path, force: bool = Fal
     reference = read_reference(reference_csv)
     files = _resources(reference_csv)
     sources = [Path(__file__), Path(documentation.__file__), documentation.RUN_TRIALS]
-    key = _digest(files, extra=[f"pythonfmu {version('pythonfmu')}"] + [path.read_text() for path in sources])
-    files["model.json"] = _model_json(reference, key)
+    variables = _variables()
+    key = _digest(files, extra=[f"pythonfmu {version('pythonfmu')}", json.dumps(variables)]
+                  + [path.read_text() for path in sources])
+    files["model.json"] = _model_json(reference, key, variables)
 
     fmu = build_dir / FMU_NAME
     stamp = build_dir / (FMU_NAME + ".stamp")
@@ -90,19 +90,23 @@ def _resources(reference_csv):
     }
 
 
-def _model_json(reference, key):
-    start = parameter_vector(NOMINAL_SET)
+def _variables():
+    """The variable table (`variables.model_variables`) as the slave reads it from model.json, in the order
+    of the value references."""
+    fields = ("name", "type", "causality", "variability", "initial", "start", "unit", "min", "description")
+    return [{f: getattr(v, f) for f in fields} for v in model_variables()]
+
+
+def _model_json(reference, key, variables):
+    units = sorted({v["unit"] for v in variables if v["unit"]})
     model = {
         "guid": str(uuid.uuid5(uuid.NAMESPACE_URL, f"ilc-fmi:ilc_controller:{key}")),
         "casadi_version": ca.__version__,
         "nominal_set": NOMINAL_SET,
         "reference_dt": reference.dt,
         "reference_duration": float(reference.time[-1]),
-        "tau_max": load_robot().tau_max.tolist(),
-        "parameters": [
-            {"name": p.name, "unit": p.unit, "description": p.description, "start": float(v)}
-            for p, v in zip(PARAMETERS, start)
-        ],
+        "variables": variables,
+        "base_units": {name: BASE_UNITS[name] for name in units},
     }
     return json.dumps(model, indent=1).encode()
 

@@ -18,7 +18,7 @@ from ..plant.build import EDITIONS, buildable_platforms, compile_binaries
 from ..reference_file import read_reference
 from ..zip_archive import write_zip
 from . import native_documentation, native_sources
-from .native_variables import MODEL_IDENTIFIER
+from .native_sources import MODEL_IDENTIFIER
 
 FMU_NAME = f"{MODEL_IDENTIFIER}.fmu"
 EDITION = EDITIONS["2.0"]  # the FMI version, its plumbing, headers and platforms
@@ -34,7 +34,7 @@ HAND_WRITTEN = (
 )
 SOURCE_FILES = ("fmi2Functions.c", "model.c", "law.c", "files.c", "npy.c", "reference_csv.c", "q_filter.c",
                 "resample.c", "variables.c", f"{native_sources.RNEA_BASENAME}.c")
-GENERATORS = ("native_build.py", "native_sources.py", "native_variables.py", "native_documentation.py",
+GENERATORS = ("native_build.py", "native_sources.py", "variables.py", "native_documentation.py",
               "documentation.py", "run_trials.py", "law.py")
 
 

@@ -3,7 +3,7 @@ for a user who may never see this repository. The law, the variable table, the f
 Simulink and Modelica sketches are those of the Python-backed FMU's page (`documentation`), for this FMU."""
 
 from .documentation import LAW_SECTION, RUN_TRIALS, STYLE, modelica_model, pre, simulink_script, variables_table
-from .native_variables import MODEL_IDENTIFIER
+from .native_sources import MODEL_IDENTIFIER
 
 FMU_NAME = f"{MODEL_IDENTIFIER}.fmu"
 TESTED = '<span class="tested">Tested</span>'

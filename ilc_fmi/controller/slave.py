@@ -1,10 +1,10 @@
 """The FMI 2.0 Co-Simulation slave of `ilc_controller.fmu` (pythonfmu), wrapping the learning law.
 
 This file is the FMU's script: it runs from the FMU's resources folder, beside the bundled
-package `ilc_controller_lib` (law, memory, reference reader), `model.json` (the variables'
-start values and the build's identity), `rnea.casadi` (the nominal inverse dynamics as a
-serialized CasADi Function) and `reference.csv` (the default reference). It needs numpy,
-scipy and casadi, not ilc_fmi.
+package `ilc_controller_lib` (law, memory, reference reader), `model.json` (the variable table
+it shares with the native controller FMU, their units and the build's identity), `rnea.casadi`
+(the nominal inverse dynamics as a serialized CasADi Function) and `reference.csv` (the default
+reference). It needs numpy, scipy and casadi, not ilc_fmi.
 
 Coupling and time:
 - the first do_step(0, h) fixes the trial's communication step h; on the reference's sample period
@@ -85,34 +85,6 @@ N = law.N_JOINTS
 # paper's 9.8/9664 s, and drifts 0.008 samples over a trial. Both stay far below half a sample.
 STEP_TOLERANCE = 1e-5  # relative, on the communication step size
 GRID_TOLERANCE = 0.05  # in samples, on the communication point
-
-# The inputs and outputs, in the order of their value references.
-SIGNALS = (
-    ("q", "rad", Fmi2Causality.input, "Measured joint position"),
-    ("qd", "rad/s", Fmi2Causality.input, "Measured joint velocity"),
-    ("tau", "N.m", Fmi2Causality.output, "Joint torque command tau = tau_ilc + tau_id + tau_fb"),
-    ("tau_id", "N.m", Fmi2Causality.output, "Nominal inverse dynamics torque tau_id"),
-    ("tau_fb", "N.m", Fmi2Causality.output, "PD feedback torque tau_fb = Kp e + Kd de"),
-    ("tau_ilc", "N.m", Fmi2Causality.output, "Learned feedforward torque tau_ilc"),
-    ("e", "rad", Fmi2Causality.output, "Tracking error e = q_d - q"),
-)
-
-# Units the model description declares, as SI base-unit exponents (FMI 2.0 BaseUnit).
-BASE_UNITS = {
-    "rad": {"rad": 1},
-    "rad/s": {"rad": 1, "s": -1},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "kg": {"kg": 1},
-    "m": {"m": 1},
-    "kg.m2": {"kg": 1, "m": 2},
-    "m/s2": {"m": 1, "s": -2},
-    "rad/s2": {"rad": 1, "s": -2},
-    "Hz": {"s": -1},
-    "1": {},
-}
-
 
 _LAST_INITIALISATION = {}  # key: what the reference and tau_id were computed from; value: both
 _LAST_GRID = {}  # key: that key and the step; value: q_d, qd_d and tau_id resampled onto the step's grid
@@ -233,78 +205,53 @@ class IlcController(Fmi2Slave):
         self.default_experiment = DefaultExperiment(
             start_time=0.0, stop_time=self.model_data["reference_duration"], step_size=self.model_data["reference_dt"]
         )
-        # The inputs and outputs are rows of one array and the first variables registered, so their
-        # value references index it directly and get_real / set_real move them in one numpy operation.
-        self._signals = np.zeros((len(SIGNALS), N))
+        # The variable table of both controller FMUs (ilc_fmi.controller.variables), in the order of the value
+        # references, which pythonfmu gives in the order of registration.
+        variables = self.model_data["variables"]
+        start = {v["name"]: v["start"] for v in variables}
+
+        def joints(stem):
+            return np.array([start[f"{stem}[{i + 1}]"] for i in range(N)], dtype=float)
+
+        # The inputs and outputs are rows of one array and the first variables, so their value references
+        # index it directly and get_real / set_real move them in one numpy operation.
+        self._signals = np.zeros((7, N))
         self.q, self.qd, self.tau, self.tau_id, self.tau_fb, self.tau_ilc, self.e = self._signals
         self._flat_signals = self._signals.reshape(-1)
         self._inputs_end = 2 * N  # q and qd, the inputs, come first
-        self.Kp = np.array(law.DEFAULT_KP)
-        self.Kd = np.array(law.DEFAULT_KD)
-        self.gamma = law.DEFAULT_GAMMA
-        self.gamma_weight = np.ones(N)
-        self.q_filter_cutoff = 0.0
-        self.learning_shift = law.DEFAULT_LEARNING_SHIFT
-        self.tau_saturation = False
-        self.tau_max = np.array(self.model_data["tau_max"], dtype=float)
-        self.reference = ""
-        self.memory_in = ""
-        self.memory_out = ""
-        self.trial = 0
-        self.p_nominal = np.array([p["start"] for p in self.model_data["parameters"]], dtype=float)
+        self.Kp, self.Kd, self.gamma_weight, self.tau_max = (joints(s) for s in ("Kp", "Kd", "gamma_weight", "tau_max"))
+        for name in ("gamma", "q_filter_cutoff", "learning_shift", "tau_saturation", "reference", "memory_in",
+                     "memory_out", "trial"):
+            setattr(self, name, start[name])
+        self._nominal_names = [v["name"] for v in variables if v["name"].startswith("nominal.")]
+        self.p_nominal = np.array([start[name] for name in self._nominal_names], dtype=float)
         self._trial = None  # law.Trial, from the end of initialisation mode
         self._gains = None  # law.Gains, from the end of initialisation mode
         self._tau_ilc_in = None  # the memory read, on the grid of the trial that wrote it
         self._step = None  # the trial's fixed communication step, from its first do_step
         self._reference = None  # the reference and its tau_id, from the end of initialisation mode
         self._time = 0.0
+        for variable in variables:
+            self._register(variable)
 
-        joint = " of joint {i}"
-        for (name, unit, causality, text), array in zip(SIGNALS, self._signals):
-            self._vector(name, array, unit, text + joint, causality)
-        self._vector("Kp", self.Kp, "N.m/rad", "Proportional gain" + joint, minimum=0.0)
-        self._vector("Kd", self.Kd, "N.m.s/rad", "Derivative gain" + joint, minimum=0.0)
-        self._scalar(_Real, "gamma", "Learning gain gamma (eq. 6), >= 0", unit="1", minimum=0.0)
-        self._vector("gamma_weight", self.gamma_weight, "1", "Weight of gamma" + joint + " (default 1)",
-                     minimum=0.0)
-        self._scalar(_Real, "q_filter_cutoff", "Cut-off of the zero-phase Q-filter on the update, 0 = off",
-                     unit="Hz", minimum=0.0)
-        self._scalar(Integer, "learning_shift", "Delay-aware update: tau_ilc[n] learns from tau_fb[n + "
-                     "learning_shift] (samples; 2 = the loop's delay, 0 = eq. 6 as printed)")
-        self._scalar(Boolean, "tau_saturation", "Clip tau at +-tau_max and learn only where it did not clip")
-        self._vector("tau_max", self.tau_max, "N.m", "Torque limit" + joint + " (datasheet); tau_ilc always "
-                     "stays within it", minimum=0.0)
-        path = " (absolute, or relative to the host's working directory)"
-        self._scalar(String, "reference", "Reference CSV file" + path + "; empty = the reference bundled in the FMU")
-        self._scalar(String, "memory_in", "Learning memory (.npy, tau_ilc) this trial reads" + path
-                     + "; unused in trial 0")
-        self._scalar(String, "memory_out", "Learning memory (.npy) written when the trial terminates" + path
-                     + "; empty = none")
-        self._scalar(Integer, "trial", "Trial index; 0 = first trial, tau_ilc = 0")
-        for i, p in enumerate(self.model_data["parameters"]):
-            self.register_variable(_Real(
-                f"nominal.{p['name']}", p["unit"], description=f"Controller's nominal model: {p['description']}",
-                causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                getter=lambda i=i: self.p_nominal[i], setter=lambda v, i=i: self.p_nominal.__setitem__(i, v),
-            ))
-
-    def _vector(self, stem, array, unit, text, causality=Fmi2Causality.parameter, minimum=None):
-        kwargs = {
-            Fmi2Causality.input: dict(variability=Fmi2Variability.continuous),
-            Fmi2Causality.output: dict(variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact),
-            Fmi2Causality.parameter: dict(variability=Fmi2Variability.fixed),
-        }[causality]
-        for i in range(N):
-            self.register_variable(_Real(
-                f"{stem}[{i + 1}]", unit, minimum, description=text.format(i=i + 1), causality=causality,
-                getter=lambda i=i: array[i], setter=lambda v, i=i: array.__setitem__(i, v), **kwargs,
-            ))
-
-    def _scalar(self, kind, name, description, **kwargs):
-        args = (name, kwargs.pop("unit")) if kind is _Real else (name,)
+    def _register(self, variable):
+        """Register one variable of the table, read and written where this object holds it: an element of a
+        per-joint array (`Kp[3]`, the signals' rows), of p_nominal (`nominal.*`), or the attribute itself."""
+        name = variable["name"]
+        stem, _, index = name.partition("[")
+        if name.startswith("nominal."):
+            array, i = self.p_nominal, self._nominal_names.index(name)
+        elif index:
+            array, i = getattr(self, stem), int(index[:-1]) - 1
+        else:
+            array = None
+        access = {} if array is None else dict(getter=lambda: array[i], setter=lambda v: array.__setitem__(i, v))
+        kind = {"Real": _Real, "Integer": Integer, "Boolean": Boolean, "String": String}[variable["type"]]
+        args = (name, variable["unit"], variable["min"]) if kind is _Real else (name,)
+        initial = {} if variable["initial"] is None else dict(initial=Fmi2Initial[variable["initial"]])
         self.register_variable(kind(
-            *args, description=description, causality=Fmi2Causality.parameter,
-            variability=Fmi2Variability.fixed, **kwargs,
+            *args, description=variable["description"], causality=Fmi2Causality[variable["causality"]],
+            variability=Fmi2Variability[variable["variability"]], **initial, **access,
         ))
 
     def _check_access(self, vrs, setting):
@@ -357,7 +304,8 @@ class IlcController(Fmi2Slave):
         used = sorted({v.unit for v in self.vars.values() if isinstance(v, _Real)})
         for name in used:
             unit = units.makeelement("Unit", {"name": name})
-            unit.append(unit.makeelement("BaseUnit", {k: str(v) for k, v in BASE_UNITS[name].items()}))
+            base = self.model_data["base_units"][name]
+            unit.append(unit.makeelement("BaseUnit", {k: str(v) for k, v in base.items()}))
             units.append(unit)
         root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
         return root
@@ -501,7 +449,7 @@ class IlcController(Fmi2Slave):
         bad = ~np.isfinite(self.p_nominal)
         if bad.any():
             i = int(np.argmax(bad))
-            raise ValueError(f"nominal.{self.model_data['parameters'][i]['name']} = {self.p_nominal[i]} must be finite")
+            raise ValueError(f"{self._nominal_names[i]} = {self.p_nominal[i]} must be finite")
         path = Path(self.resources) / "rnea.casadi"
         try:
             rnea = ca.Function.deserialize(path.read_text())

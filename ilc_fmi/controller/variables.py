@@ -1,9 +1,9 @@
-"""The variables of `ilc_controller_native.fmu`: the one table from which its modelDescription.xml and its C
-variable tables are generated.
+"""The variables of both controller FMUs: the one table from which `ilc_controller_native.fmu`'s
+modelDescription.xml and C variable tables are generated, and which `ilc_controller.fmu` carries in its
+resources/model.json for its slave (`slave.py`) to register, in the same order.
 
-Names, types, value references, causalities, start values, bounds, units and descriptions are those the
-Python-backed controller (`slave.py`) registers, so that a host can swap one FMU for the other; a test
-compares the two model descriptions.
+Names, types, value references, causalities, start values, bounds, units and descriptions are thus the
+same in both, so that a host can swap one FMU for the other; a test compares the two model descriptions.
 """
 
 from functools import cache
@@ -13,8 +13,7 @@ from ..robot.data import N_JOINTS, load_robot
 from ..robot.parameters import PARAMETERS, parameter_vector
 from . import law
 
-MODEL_IDENTIFIER = "ilc_controller_native"
-NOMINAL_SET = "drake"  # the nominal parameters' start values, as in the Python-backed FMU
+NOMINAL_SET = "drake"  # the nominal parameters' start values
 
 # The inputs and outputs, in the order of their value references (7 each from 0 on).
 SIGNALS = (
@@ -68,7 +67,8 @@ def _parameter(name, vr, type_name, description, start, unit=None, minimum=None)
 
 @cache
 def model_variables() -> tuple[Variable, ...]:
-    """All variables, in the order (and with the value references) of the Python-backed FMU."""
+    """All variables, in the order of their value references (0, 1, 2, ... without gaps: the order in which
+    the Python-backed FMU registers them)."""
     variables = []
     for k, (stem, unit, causality, text) in enumerate(SIGNALS):
         variables += _vector(stem, N_JOINTS * k, unit, text, causality)
