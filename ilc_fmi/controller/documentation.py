@@ -141,32 +141,45 @@ def variables_table(model_description):
             f"<table>\n{head}\n" + "\n".join(nominal) + "\n</table>\n</details>")
 
 
-def index_html(model_description, model):
-    """The page, from the FMU's modelDescription.xml (bytes) and its resources/model.json (dict)."""
-    dt, duration = model["reference_dt"], model["reference_duration"]
-    samples = round(duration / dt) + 1
-    tested = '<span class="tested">Tested</span>'
-    untested = '<span class="untested">Not tested</span>'
-    body = f"""<h1>ilc_controller &mdash; learning feedforward controller for the KUKA LBR iiwa 14</h1>
+TESTED = '<span class="tested">Tested</span>'
+UNTESTED = '<span class="untested">Not tested</span>'
+
+
+def heading(model_identifier):
+    """The page's title and first sentences, the same for both controller FMUs; the caller ends the sentence
+    (how the law is implemented)."""
+    return f"""<h1>{model_identifier} &mdash; learning feedforward controller for the KUKA LBR iiwa 14</h1>
 <p>An FMI 2.0 Co-Simulation FMU that makes the 7-joint arm follow a joint trajectory better from one
 trial to the next. It measures the arm (inputs <code>q</code>, <code>qd</code>) and commands joint
 torques (output <code>tau</code>), and it hands what it learned in one trial to the next in a file.
 It is the controller of <i>Feedforward Enhancement through Iterative Learning Control for Robotic
-Manipulator</i> (Liu, Wang, Li, Ratchev), written in Python (numpy) and packed with pythonfmu: it
+Manipulator</i> (Liu, Wang, Li, Ratchev),"""
+
+
+def reference_and_sampling(dt, duration):
+    """The first items of "Time, steps and the reference", the same for both controller FMUs."""
+    return f"""<li>The reference is <code>resources/reference.csv</code> in the FMU ({round(duration / dt) + 1} samples,
+{duration:g} s, every {dt!r} s), or the CSV file named by the parameter <code>reference</code> (header
+<code>time,q_d[1],...,q_d[7],qd_d[1],...,qdd_d[7]</code>, SI units, equally spaced from 0).</li>
+<li>Each <code>fmi2DoStep(t_n, h)</code> computes sample n from the inputs set before it (the
+measurement at t_n) and sets the outputs, which the arm applies during the next interval: one sample
+of computation delay, like a real sampled controller. Leaving initialization mode computes sample 0,
+so the first interval has a torque; <code>fmi2Terminate</code> computes the last sample if no step
+did.</li>"""
+
+
+def index_html(model_description, model):
+    """The page, from the FMU's modelDescription.xml (bytes) and its resources/model.json (dict)."""
+    dt, duration = model["reference_dt"], model["reference_duration"]
+    tested, untested = TESTED, UNTESTED
+    body = f"""{heading("ilc_controller")} written in Python (numpy) and packed with pythonfmu: it
 needs a Python installation on the machine that runs it (see <a href="#host">What the host needs</a>).</p>
 
 {LAW_SECTION}
 
 <h2>Time, steps and the reference</h2>
 <ul>
-<li>The reference is <code>resources/reference.csv</code> in the FMU ({samples} samples, {duration:g} s,
-every {dt!r} s), or the CSV file named by the parameter <code>reference</code> (header
-<code>time,q_d[1],...,q_d[7],qd_d[1],...,qdd_d[7]</code>, SI units, equally spaced from 0).</li>
-<li>Each <code>fmi2DoStep(t_n, h)</code> computes sample n from the inputs set before it (the
-measurement at t_n) and sets the outputs, which the arm applies during the next interval: one sample
-of computation delay, like a real sampled controller. Leaving initialisation mode computes sample 0,
-so the first interval has a torque; <code>fmi2Terminate</code> computes the last sample if no step
-did.</li>
+{reference_and_sampling(dt, duration)}
 <li><b>Any fixed communication step h.</b> The first <code>fmi2DoStep</code> (at t = 0) fixes h for
 the trial. On another h than the reference's period the reference is resampled onto t_n = n h from a
 quintic Hermite spline through its q_d, qd_d and qdd_d, so that the resampled qd_d and qdd_d are the

@@ -2,12 +2,22 @@
 for a user who may never see this repository. The law, the variable table, the fmpy example and the
 Simulink and Modelica sketches are those of the Python-backed FMU's page (`documentation`), for this FMU."""
 
-from .documentation import LAW_SECTION, RUN_TRIALS, STYLE, modelica_model, pre, simulink_script, variables_table
+from .documentation import (
+    LAW_SECTION,
+    RUN_TRIALS,
+    STYLE,
+    TESTED,
+    UNTESTED,
+    heading,
+    modelica_model,
+    pre,
+    reference_and_sampling,
+    simulink_script,
+    variables_table,
+)
 from .native_sources import MODEL_IDENTIFIER
 
 FMU_NAME = f"{MODEL_IDENTIFIER}.fmu"
-TESTED = '<span class="tested">Tested</span>'
-UNTESTED = '<span class="untested">Not tested</span>'
 PLATFORMS = {  # binaries/<platform> -> what it is, how it was tested
     "linux64": ("Linux x86-64", f"{TESTED} in fmpy, fmusim and a C host"),
     "win64": ("Windows x86-64", f"{TESTED} under Wine with a C host, against the Linux binary"),
@@ -18,16 +28,10 @@ PLATFORMS = {  # binaries/<platform> -> what it is, how it was tested
 def index_html(model_description, dt, duration, platforms):
     """The page, from the FMU's modelDescription.xml (bytes), its reference's period and length and the
     platforms it has binaries for."""
-    samples = round(duration / dt) + 1
     tested, untested = TESTED, UNTESTED
     binaries = "".join(f"<li><code>binaries/{p}</code>: {PLATFORMS[p][0]} &mdash; {PLATFORMS[p][1]}</li>"
                        for p in platforms)
-    body = f"""<h1>{MODEL_IDENTIFIER} &mdash; learning feedforward controller for the KUKA LBR iiwa 14</h1>
-<p>An FMI 2.0 Co-Simulation FMU that makes the 7-joint arm follow a joint trajectory better from one
-trial to the next. It measures the arm (inputs <code>q</code>, <code>qd</code>) and commands joint
-torques (output <code>tau</code>), and it hands what it learned in one trial to the next in a file.
-It is the controller of <i>Feedforward Enhancement through Iterative Learning Control for Robotic
-Manipulator</i> (Liu, Wang, Li, Ratchev), compiled from C: the host needs nothing but this FMU. It has the
+    body = f"""{heading(MODEL_IDENTIFIER)} compiled from C: the host needs nothing but this FMU. It has the
 variables, the behaviour and the messages of the Python-backed <code>ilc_controller.fmu</code> of the same
 project, whose outputs and learning memories it reproduces to rounding.</p>
 
@@ -35,14 +39,7 @@ project, whose outputs and learning memories it reproduces to rounding.</p>
 
 <h2>Time, steps and the reference</h2>
 <ul>
-<li>The reference is <code>resources/reference.csv</code> in the FMU ({samples} samples, {duration:g} s,
-every {dt!r} s), or the CSV file named by the parameter <code>reference</code> (header
-<code>time,q_d[1],...,q_d[7],qd_d[1],...,qdd_d[7]</code>, SI units, equally spaced from 0).</li>
-<li>Each <code>fmi2DoStep(t_n, h)</code> computes sample n from the inputs set before it (the
-measurement at t_n) and sets the outputs, which the arm applies during the next interval: one sample
-of computation delay, like a real sampled controller. Leaving initialization mode computes sample 0,
-so the first interval has a torque; <code>fmi2Terminate</code> computes the last sample if no step
-did.</li>
+{reference_and_sampling(dt, duration)}
 <li><b>Any fixed communication step h.</b> The first <code>fmi2DoStep</code> (at t = 0) fixes h for
 the trial. On another h than the reference's period the reference is resampled onto t_n = n h from a
 quintic Hermite spline through its q_d, qd_d and qdd_d, so that the resampled qd_d and qdd_d are the
