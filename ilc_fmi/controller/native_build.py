@@ -8,13 +8,12 @@ everything it is made from and reproducible: the same inputs give the same bytes
 """
 
 import hashlib
-import uuid
 from pathlib import Path
 
 import casadi
 
 from .. import build_cache, locations, toolchain
-from ..plant.build import EDITIONS, buildable_platforms, compile_binaries
+from ..plant.build import EDITIONS, buildable_platforms, compile_binaries, fmu_guid
 from ..reference_file import read_reference
 from ..zip_archive import write_zip
 from . import native_documentation, native_sources
@@ -57,13 +56,6 @@ def _inputs_digest(reference_csv: Path, built) -> str:
     return digest.hexdigest()
 
 
-def _guid(files: dict[str, bytes]) -> str:
-    digest = hashlib.sha256()
-    for name in sorted(files):
-        digest.update(name.encode() + b"\0" + files[name])
-    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ilc-fmi:{MODEL_IDENTIFIER}:{digest.hexdigest()}")) + "}"
-
-
 def generate_files(reference_csv: Path, platforms) -> dict[str, bytes]:
     """Every file of the FMU but its binaries, keyed by archive path."""
     reference = read_reference(reference_csv)
@@ -73,7 +65,8 @@ def generate_files(reference_csv: Path, platforms) -> dict[str, bytes]:
     sources["variables.c"] = native_sources.variables_c().encode()
     placeholder = native_sources.model_description_xml("{}", SOURCE_FILES, dt, duration)
     reference_bytes = reference_csv.read_bytes()
-    guid = _guid(dict(sources, **{"modelDescription.xml": placeholder, "resources/reference.csv": reference_bytes}))
+    guid = fmu_guid(dict(sources, **{"modelDescription.xml": placeholder, "resources/reference.csv": reference_bytes}),
+                    MODEL_IDENTIFIER)
     sources["variables.h"] = native_sources.variables_h(guid).encode()
     files = {f"sources/{name}": data for name, data in sources.items()}
     description = native_sources.model_description_xml(guid, SOURCE_FILES, dt, duration)
@@ -103,20 +96,9 @@ def build_native_controller_fmu(build_dir, reference_csv, force=False, progress=
         progress(f"zig not installed (pip install ziglang): leaving out {', '.join(left_out)}")
     progress("generating the sources and the model description")
     files = generate_files(reference_csv, built)
-    build_dir.mkdir(parents=True, exist_ok=True)
-    sources_dir = build_dir / f"{FMU_NAME}.sources"
-    sources_dir.mkdir(exist_ok=True)
-    for old in sources_dir.iterdir():
-        old.unlink()
-    for name, data in files.items():
-        if name.startswith("sources/"):
-            (sources_dir / name[len("sources/"):]).write_bytes(data)
-    cache_dir = toolchain.default_cache_dir() if cache_dir is None else Path(cache_dir)
-    files.update(compile_binaries(EDITION, sources_dir, built, cache_dir, progress, sources=SOURCE_FILES,
+    files.update(compile_binaries(EDITION, files, built, cache_dir, progress, sources=SOURCE_FILES,
                                   name=MODEL_IDENTIFIER))
-    for old in sources_dir.iterdir():
-        old.unlink()
-    sources_dir.rmdir()
+    build_dir.mkdir(parents=True, exist_ok=True)
     write_zip(fmu, files)
     build_cache.record(fmu, stamp, digest)
     progress(f"wrote {fmu} ({fmu.stat().st_size // 1024} KiB; binaries for {', '.join(built)})")

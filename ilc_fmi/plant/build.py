@@ -2,6 +2,7 @@
 platform, pack the archive; cached and reproducible."""
 
 import hashlib
+import tempfile
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,12 +98,13 @@ def inputs_digest(edition: Edition = EDITIONS["2.0"]) -> str:
     return digest.hexdigest()
 
 
-def _guid(files: dict[str, bytes]) -> str:
-    """A GUID that changes exactly when the model (sources or interface) changes."""
+def fmu_guid(files: dict[str, bytes], name=MODEL_IDENTIFIER) -> str:
+    """The GUID of the C FMU `name` made of `files` (archive path -> bytes): it changes exactly when the
+    model (sources or interface) changes."""
     digest = hashlib.sha256()
-    for name in sorted(files):
-        digest.update(name.encode() + b"\0" + files[name])
-    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ilc-fmi:{MODEL_IDENTIFIER}:{digest.hexdigest()}")) + "}"
+    for path in sorted(files):
+        digest.update(path.encode() + b"\0" + files[path])
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"ilc-fmi:{name}:{digest.hexdigest()}")) + "}"
 
 
 def generate_sources(edition: Edition = EDITIONS["2.0"], platforms=None) -> dict[str, bytes]:
@@ -112,7 +114,7 @@ def generate_sources(edition: Edition = EDITIONS["2.0"], platforms=None) -> dict
     sources = {name: text.encode() for name, text in generate_dynamics_code().items()}
     sources.update({path.name: path.read_bytes() for path in _wrapper_paths(edition)})
     sources["variables.c"] = variables_c().encode()
-    guid = _guid(dict(sources, **{"modelDescription.xml": description("{}", edition.source_files)}))
+    guid = fmu_guid(dict(sources, **{"modelDescription.xml": description("{}", edition.source_files)}))
     sources["variables.h"] = variables_h(guid).encode()
     if edition.fmi_version == "3.0":
         sources["buildDescription.xml"] = build_description_xml(edition.source_files)
@@ -123,23 +125,30 @@ def generate_sources(edition: Edition = EDITIONS["2.0"], platforms=None) -> dict
     return files
 
 
-def compile_binaries(edition: Edition, sources_dir: Path, platforms, cache_dir: Path,
+def compile_binaries(edition: Edition, files: dict[str, bytes], platforms, cache_dir=None,
                      progress=_progress, sources=None, name=MODEL_IDENTIFIER) -> dict[str, bytes]:
-    """{archive path: bytes} of the binaries `name` for the given platforms, built from `sources` in
-    sources_dir (default: the plant's source files of the edition)."""
+    """{archive path: bytes} of the binaries `name` for the given platforms, compiled from the FMU's
+    `sources/` files (archive path -> bytes): the C files `sources` (default: the plant's source files of
+    the edition). Libraries are kept in `cache_dir` (default: toolchain.default_cache_dir())."""
     sources = edition.source_files if sources is None else sources
+    cache_dir = toolchain.default_cache_dir() if cache_dir is None else Path(cache_dir)
     binaries = {}
-    for platform in platforms:
-        slices = []
-        for target in edition.platforms[platform]:
-            progress(f"compiling for {platform} ({target})")
-            try:
-                slices.append(toolchain.library(target, sources_dir, sources, cache_dir, name))
-            except toolchain.ToolchainError as error:
-                raise PlantBuildError(str(error)) from error
-        suffix = toolchain.TARGETS[edition.platforms[platform][0]].suffix
-        data = slices[0] if len(slices) == 1 else toolchain.universal_binary(slices)
-        binaries[f"binaries/{platform}/{name}{suffix}"] = data
+    with tempfile.TemporaryDirectory(prefix=f"{name}-sources-") as staged:
+        sources_dir = Path(staged)
+        for path, data in files.items():
+            if path.startswith("sources/"):
+                (sources_dir / path[len("sources/"):]).write_bytes(data)
+        for platform in platforms:
+            slices = []
+            for target in edition.platforms[platform]:
+                progress(f"compiling for {platform} ({target})")
+                try:
+                    slices.append(toolchain.library(target, sources_dir, sources, cache_dir, name))
+                except toolchain.ToolchainError as error:
+                    raise PlantBuildError(str(error)) from error
+            suffix = toolchain.TARGETS[edition.platforms[platform][0]].suffix
+            data = slices[0] if len(slices) == 1 else toolchain.universal_binary(slices)
+            binaries[f"binaries/{platform}/{name}{suffix}"] = data
     return binaries
 
 
@@ -167,18 +176,7 @@ def build_plant_fmu(build_dir: Path, force: bool = False, fmi_version: str = "2.
 
     progress(f"generating the forward dynamics and the FMI {fmi_version} model description")
     files = generate_sources(edition, built)
-    sources_dir = build_dir / f"{edition.fmu_name}.sources"
-    sources_dir.mkdir(exist_ok=True)
-    for old in sources_dir.iterdir():
-        old.unlink()
-    for name, data in files.items():
-        if name.startswith("sources/"):
-            (sources_dir / name[len("sources/"):]).write_bytes(data)
-    cache_dir = toolchain.default_cache_dir() if cache_dir is None else Path(cache_dir)
-    files.update(compile_binaries(edition, sources_dir, built, cache_dir, progress))
-    for old in sources_dir.iterdir():
-        old.unlink()
-    sources_dir.rmdir()
+    files.update(compile_binaries(edition, files, built, cache_dir, progress))
 
     write_zip(fmu, files)
     build_cache.record(fmu, stamp, digest)
