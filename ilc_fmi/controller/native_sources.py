@@ -9,7 +9,7 @@ from lxml import etree
 
 from ..plant.c_variables import table_lines, table_sizes
 from ..plant.codegen import generate_code
-from ..plant.model_description import scalar_variable
+from ..plant.model_description import append_log_categories, append_unit_definitions, scalar_variable
 from ..robot.dynamics import dynamics_functions
 from ..robot.parameters import N_PARAMETERS
 from .variables import BASE_UNITS, N_JOINTS, SIGNALS, model_variables
@@ -97,13 +97,9 @@ def model_description_xml(guid: str, source_files, reference_dt: float, referenc
     files = etree.SubElement(cs, "SourceFiles")
     for name in source_files:
         etree.SubElement(files, "File", name=name)
-    units = etree.SubElement(root, "UnitDefinitions")
-    for name in sorted({v.unit for v in variables if v.unit}):
-        unit = etree.SubElement(units, "Unit", name=name)
-        etree.SubElement(unit, "BaseUnit", {k: str(e) for k, e in BASE_UNITS[name].items()})
-    categories = etree.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES.items():
-        etree.SubElement(categories, "Category", name=name, description=text)
+    used = sorted({v.unit for v in variables if v.unit})
+    append_unit_definitions(root, {name: (BASE_UNITS[name], {}) for name in used})  # no display units
+    append_log_categories(root, LOG_CATEGORIES)
     etree.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=repr(reference_duration),
                      stepSize=repr(reference_dt))
     element = etree.SubElement(root, "ModelVariables")

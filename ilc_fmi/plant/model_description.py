@@ -87,6 +87,24 @@ LOG_CATEGORIES = {
 }
 
 
+def append_unit_definitions(root, units) -> None:
+    """<UnitDefinitions> for `units` (name -> (SI base-unit exponents, display units as name -> factor)), the
+    same element in FMI 2.0 and 3.0."""
+    element = etree.SubElement(root, "UnitDefinitions")
+    for name, (exponents, display) in units.items():
+        unit = etree.SubElement(element, "Unit", name=name)
+        etree.SubElement(unit, "BaseUnit", {k: str(e) for k, e in exponents.items()})
+        for display_name, factor in display.items():
+            etree.SubElement(unit, "DisplayUnit", name=display_name, factor=repr(factor))
+
+
+def append_log_categories(root, categories) -> None:
+    """<LogCategories> for `categories` (name -> description)."""
+    element = etree.SubElement(root, "LogCategories")
+    for name, text in categories.items():
+        etree.SubElement(element, "Category", name=name, description=text)
+
+
 def model_description_xml(guid: str, source_files) -> bytes:
     """The complete FMI 2.0 modelDescription.xml for the given GUID and C source files."""
     variables = model_variables()
@@ -114,12 +132,7 @@ def model_description_xml(guid: str, source_files) -> bytes:
         for name in source_files:
             etree.SubElement(files, "File", name=name)
 
-    units = etree.SubElement(root, "UnitDefinitions")
-    for name, (exponents, display) in UNITS.items():
-        unit = etree.SubElement(units, "Unit", name=name)
-        etree.SubElement(unit, "BaseUnit", {k: str(e) for k, e in exponents.items()})
-        for display_name, factor in display.items():
-            etree.SubElement(unit, "DisplayUnit", name=display_name, factor=repr(factor))
+    append_unit_definitions(root, UNITS)
     types = etree.SubElement(root, "TypeDefinitions")
     for name, (quantity, unit, display_unit) in TYPES.items():
         simple = etree.SubElement(types, "SimpleType", name=name)
@@ -128,9 +141,7 @@ def model_description_xml(guid: str, source_files) -> bytes:
             attributes["displayUnit"] = display_unit
         etree.SubElement(simple, "Real", attributes)
 
-    categories = etree.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES.items():
-        etree.SubElement(categories, "Category", name=name, description=text)
+    append_log_categories(root, LOG_CATEGORIES)
     etree.SubElement(root, "DefaultExperiment", startTime="0", stopTime=repr(STOP_TIME), stepSize=repr(STEP_SIZE))
 
     model_variables_element = etree.SubElement(root, "ModelVariables")

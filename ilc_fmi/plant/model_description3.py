@@ -4,7 +4,14 @@ becomes Int32, and the time is the independent variable at value reference 0."""
 
 from lxml import etree
 
-from .model_description import DESCRIPTION, LOG_CATEGORIES, VERSION, _number
+from .model_description import (
+    DESCRIPTION,
+    LOG_CATEGORIES,
+    VERSION,
+    _number,
+    append_log_categories,
+    append_unit_definitions,
+)
 from .variables import MODEL_IDENTIFIER, STEP_SIZE, STOP_TIME, TYPES, UNITS, array_variables, model_variables
 
 _ELEMENT = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
@@ -83,21 +90,14 @@ def model_description3_xml(token: str, source_files) -> bytes:
     etree.SubElement(root, "ModelExchange", dict(common, needsCompletedIntegratorStep="false"))
     etree.SubElement(root, "CoSimulation", dict(common, canHandleVariableCommunicationStepSize="true"))
 
-    units = etree.SubElement(root, "UnitDefinitions")
-    for name, (exponents, display) in UNITS.items():
-        unit = etree.SubElement(units, "Unit", name=name)
-        etree.SubElement(unit, "BaseUnit", {k: str(e) for k, e in exponents.items()})
-        for display_name, factor in display.items():
-            etree.SubElement(unit, "DisplayUnit", name=display_name, factor=repr(factor))
+    append_unit_definitions(root, UNITS)
     types = etree.SubElement(root, "TypeDefinitions")
     for name, (quantity, unit, display_unit) in TYPES.items():
         attributes = {"name": name, "quantity": quantity, "unit": unit}
         if display_unit:
             attributes["displayUnit"] = display_unit
         etree.SubElement(types, "Float64Type", attributes)
-    categories = etree.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES.items():
-        etree.SubElement(categories, "Category", name=name, description=text)
+    append_log_categories(root, LOG_CATEGORIES)
     etree.SubElement(root, "DefaultExperiment", startTime="0", stopTime=repr(STOP_TIME), stepSize=repr(STEP_SIZE))
 
     variables = etree.SubElement(root, "ModelVariables")
