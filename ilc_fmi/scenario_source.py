@@ -71,17 +71,22 @@ SECTIONS = {"name": str, "description": str, "trials": dict, "plant": dict, "con
 MAX_SOURCE_BYTES = 1 << 20
 
 
+def read_toml(path, max_bytes, error=ScenarioError):
+    """A TOML file of at most max_bytes as a dict; `error` (a ScenarioError) says what is wrong, in one line."""
+    try:
+        return tomllib.loads(read_regular_file(path, max_bytes).decode("utf-8"))
+    except OSError as err:
+        raise error(f"{path}: cannot read: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise error(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{path}: not valid TOML: {err}") from None
+
+
 def read_source(path):
     """The TOML source as a dict, its top-level keys checked (names and types)."""
     path = Path(path)
-    try:
-        spec = tomllib.loads(read_regular_file(path, MAX_SOURCE_BYTES).decode("utf-8"))
-    except OSError as err:
-        raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
-    except UnicodeDecodeError as err:
-        raise ScenarioError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    spec = read_toml(path, MAX_SOURCE_BYTES)
     unknown = set(spec) - set(SECTIONS)
     if unknown:
         raise ScenarioError(f"{path}: unknown section(s) {sorted(unknown)}")

@@ -26,8 +26,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..files import read_regular_file
-from ..scenario_source import tomllib
+from ..scenario_source import read_toml
 from ..ssp import ScenarioError
 
 MAX_SWEEP_BYTES = 1 << 20
@@ -78,15 +77,7 @@ class Sweep:
 
 def load_sweep(path):
     path = Path(path)
-    try:
-        spec = tomllib.loads(read_regular_file(path, MAX_SWEEP_BYTES).decode("utf-8"))
-    except OSError as err:
-        raise SweepError(f"{path}: cannot read: {err.strerror}") from None
-    except UnicodeDecodeError as err:
-        raise SweepError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"{path}: not valid TOML: {err}") from None
-    return parse_sweep(spec, path)
+    return parse_sweep(read_toml(path, MAX_SWEEP_BYTES, SweepError), path)
 
 
 def parse_sweep(spec, path):
