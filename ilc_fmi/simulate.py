@@ -261,8 +261,8 @@ def _plot(folder, summary, reference, tool_d, options):
     report.plot_run(out, summary, curves)
 
 
-def _run_floor(master, scenario, reference, reference_parameter, progress):
-    """Trial 0 again with the plant's own inverse dynamics as the controller's feedforward."""
+def plant_model_as_nominal(scenario):
+    """The controller's nominal-model parameters set to the plant's own values: {"nominal.<name>": value}."""
     plant = scenario.units["plant"]
     controller = scenario.units["controller"]
     nominal = {}
@@ -270,7 +270,21 @@ def _run_floor(master, scenario, reference, reference_parameter, progress):
         name = f"nominal.{variable.name}"
         if name in controller.variables:
             nominal[name] = plant.parameters.get(variable.name, float(variable.start))
-    parameters = dict(reference_parameter, memory_in="", memory_out="", **nominal)
+    return nominal
+
+
+def disturbance_alone(scenario):
+    """`--set` overrides ({name: text}) that run a loaded scenario's trials with no model error and no learning:
+    the plant's own model as the controller's, gamma 0. What the trials' errors are then is what the
+    non-repetitive effects leave by themselves, trial by trial (the floor of every trial, not only of trial 0)."""
+    overrides = {f"controller.{name}": repr(value) for name, value in plant_model_as_nominal(scenario).items()}
+    overrides["controller.gamma"] = "0"
+    return overrides
+
+
+def _run_floor(master, scenario, reference, reference_parameter, progress):
+    """Trial 0 again with the plant's own inverse dynamics as the controller's feedforward."""
+    parameters = dict(reference_parameter, memory_in="", memory_out="", **plant_model_as_nominal(scenario))
     start = None
     if scenario.trials.start == "settled":  # held by the plant's own inverse dynamics: at rest on q_d(0)
         start = {**{f"q0[{i + 1}]": float(v) for i, v in enumerate(reference.q_d[0])},

@@ -151,3 +151,22 @@ except FMICallException:
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "tau[1] must be finite" in done.stdout and "refused" in done.stdout
+
+
+def test_disturbance_alone_runs_trials_like_the_floor_and_learns_nothing(make_short_archive, tmp_path):  # noqa: F811
+    """Every trial with the plant's own model and gamma 0: trial 0 is the floor, and no trial learns."""
+    from scenario_builds import SHORT_SOURCE
+
+    from ilc_fmi.scenario import load_scenario
+    from ilc_fmi.simulate import disturbance_alone
+
+    archive = make_short_archive(SHORT_SOURCE.replace("count = 3", "count = 2\nfloor = true"))
+    with_model_error, _ = run(archive, tmp_path / "learned")
+    overrides = disturbance_alone(load_scenario(archive, tmp_path / "work"))
+    assert overrides["controller.gamma"] == "0" and float(overrides["controller.nominal.armature[1]"]) == 3.4
+    alone, _ = run(archive, tmp_path / "alone", overrides=overrides)
+    assert alone["trials"][0]["max_abs_error_deg"] == alone["floor"]["max_abs_error_deg"]
+    assert alone["trials"][0]["rms_error_deg"] == with_model_error["floor"]["rms_error_deg"]
+    assert max(alone["trials"][0]["max_abs_error_deg"]) < 0.2 * max(with_model_error["trials"][0]["max_abs_error_deg"])
+    assert not np.load(results.memory_path(tmp_path / "alone", 1)).any()
+    assert alone["trials"][1]["rms_error_deg"] != alone["trials"][0]["rms_error_deg"]  # a new draw of the platform
