@@ -1,27 +1,32 @@
-"""Learning keeps converging: 100 trials of `ideal` and `ellipse` with their defaults (slow: about 100 s each).
+"""Learning keeps converging: 100 trials of `ideal` and `ellipse` with their defaults (slow: about a minute each).
 
-`ideal` repeats exactly from trial to trial: its RMS error over all joints never rises more than 10 % above
-its running minimum. `ellipse` has what differs from trial to trial, and a trial's RMS varies with its draw
-by itself (about +-7 % with a perfect model and no learning; the running minimum of 100 such trials sits in
-the lower tail), so there the same bound holds for the mean over ten consecutive trials, and the last
-twenty trials are no worse than trials 20 to 39: nothing winds up. In both the learned torque never
-leaves the joints' rated torque. The small-signal condition behind it, |Q (1 - gamma z^d T)| < 1 on every
-joint at every frequency, is checked for every shipped scenario.
+They run with the native controller, which computes what the Python-backed one does to the bit
+(test_native_controller_ellipse), in less time. `ideal` repeats exactly from trial to trial: its RMS error
+over all joints never rises more than 10 % above its running minimum. `ellipse` has what differs from
+trial to trial, and a trial's RMS varies with its draw by itself: with no model error and no learning the
+same trials spread by 5 % (std / mean) and rise 25 % above their running minimum over 100 trials, so no
+learning law can hold the per-trial bound there. For `ellipse` the same bound holds for the mean over ten
+consecutive trials, the last twenty trials are no worse than trials 20 to 39 (nothing winds up), and from
+trial 20 on the RMS stays within what learning that carries each trial's noise into the next can add to
+what the disturbance leaves alone (carried_noise_factor). In both the learned torque never leaves the
+joints' rated torque. The small-signal condition behind it, |Q (1 - gamma z^d T)| < 1 on every joint at
+every frequency, is checked for every shipped scenario.
 """
 
 import tempfile
 
 import numpy as np
 import pytest
-from scenario_builds import full_build  # noqa: F401  (fixture)
+from scenario_builds import full_build, native_archives  # noqa: F401  (fixtures)
+from scipy.signal import lfilter
 
 from ilc_fmi import results
-from ilc_fmi.controller.convergence import scenario_table
+from ilc_fmi.controller.convergence import carried_noise_factor, scenario_table
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.robot.data import load_robot
 from ilc_fmi.scenario import load_scenario
 from ilc_fmi.scenario_source import REFERENCE
-from ilc_fmi.simulate import simulate
+from ilc_fmi.simulate import disturbance_alone, simulate
 
 TRIALS = 100
 
@@ -57,20 +62,42 @@ def check_learned_torque_within_rating(out):
         assert np.all(np.abs(np.load(results.memory_path(out, k))) <= rated), k
 
 
+def run_trials(archive, out, trials=TRIALS, overrides=None):
+    return rms_per_trial(simulate(archive, out=out, trials=trials, echo=lambda line: None,
+                                  warn=lambda line: None, overrides=overrides, plots=False, compact=True))
+
+
 @pytest.mark.slow
-def test_hundred_trials_of_ideal_converge_monotonically(full_build, tmp_path):  # noqa: F811
-    rms = rms_per_trial(simulate(full_build["archive"]["ideal"], out=tmp_path, trials=TRIALS, echo=lambda line: None))
+def test_hundred_trials_of_ideal_converge_monotonically(native_archives, tmp_path):  # noqa: F811
+    rms = run_trials(native_archives["ideal"], tmp_path)
     assert len(rms) == TRIALS and rms[-1] < 0.01 * rms[0]
     assert rise_above_running_minimum(rms) <= 0.10, rms.round(4).tolist()
     check_learned_torque_within_rating(tmp_path)
 
 
 @pytest.mark.slow
-def test_hundred_trials_of_ellipse_converge_without_wind_up(full_build, tmp_path):  # noqa: F811
-    rms = rms_per_trial(simulate(full_build["archive"]["ellipse"], out=tmp_path, trials=TRIALS,
-                                 echo=lambda line: None))
+def test_hundred_trials_of_ellipse_converge_without_wind_up(native_archives, tmp_path):  # noqa: F811
+    archive = native_archives["ellipse"]
+    rms = run_trials(archive, tmp_path / "learned")
     assert len(rms) == TRIALS and rms[-1] < 0.1 * rms[0]
     ten_trial_mean = np.convolve(rms, np.ones(10) / 10, mode="valid")
     assert rise_above_running_minimum(ten_trial_mean) <= 0.10, rms.round(4).tolist()
     assert rms[80:].mean() <= 1.05 * rms[20:40].mean(), rms.round(4).tolist()
-    check_learned_torque_within_rating(tmp_path)
+    check_learned_torque_within_rating(tmp_path / "learned")
+
+    with tempfile.TemporaryDirectory() as work:
+        scenario = load_scenario(archive, work)
+        overrides = disturbance_alone(scenario)
+        gamma = float(scenario.units["controller"].parameters["gamma"])
+    alone = run_trials(archive, tmp_path / "alone", trials=40, overrides=overrides)
+    # 3 % for the means' own spread over 80 and 40 trials (about 1 % each)
+    assert rms[20:].mean() <= 1.03 * carried_noise_factor(gamma) * alone.mean(), (rms[20:].mean(), alone.mean())
+
+
+@pytest.mark.parametrize("gamma", [0.2, 0.4, 1.0])
+def test_carried_noise_factor_is_what_the_update_does_to_independent_noise(gamma):
+    """The recursion L_k = (1 - gamma) L_{k-1} + gamma n_{k-1}, run on independent draws n."""
+    n = np.random.default_rng(1).standard_normal(400_000)
+    learned = lfilter([0.0, gamma], [1.0, gamma - 1.0], n)
+    measured = np.std(n[1000:] - learned[1000:]) / np.std(n[1000:])
+    assert measured == pytest.approx(carried_noise_factor(gamma), rel=0.01)

@@ -103,3 +103,14 @@ def scenario_table(scenario, reference):
     return joint_table(J, p[P.DAMPING], joint_vector(controller, "Kp"), joint_vector(controller, "Kd"), gamma,
                        int(scalar(controller, "learning_shift")), float(scalar(controller, "q_filter_cutoff")),
                        reference.dt, extra, by_difference)
+
+
+def carried_noise_factor(gamma):
+    """How far learning raises the RMS error a trial-to-trial disturbance leaves by itself, once the
+    repetitive error is learned: sqrt(1 + gamma / (2 - gamma)), for 0 <= gamma < 2.
+
+    The learned torque then carries the earlier trials' non-repetitive responses, L_k = (1 - gamma) L_{k-1}
+    + gamma n_{k-1} (T = 1 and no Q-filter: the worst case), so var L = gamma / (2 - gamma) var n for
+    independent draws n, and the error n_k - L_k has the RMS of n times this factor (1.118 at gamma 0.4).
+    A Q-filter and T < 1 at the noise's frequencies lower it."""
+    return float(np.sqrt(1.0 + gamma / (2.0 - gamma)))
