@@ -57,7 +57,7 @@ def main(argv=None):
     if "platforms" in groups:
         platforms.run(result, first=not args.quick)
     if "learning" in groups:
-        learning.run(result["scenarios"], trials=10 if args.quick else 100)
+        learning.run(result["scenarios"], result["native"], trials=10 if args.quick else 100)
     if "sweep" in groups:
         sweep.run(archive)
 

@@ -1,6 +1,8 @@
 """Group 5: does learning keep converging? |Q (1 - gamma z^d T)| per joint of every shipped scenario, and the
 100-trial curves of `ellipse` and `ideal` (max |e| over the joints, RMS over all joints, the largest learned
-torque against the rated torque, and how far the RMS ever rises above its running minimum)."""
+torque against the rated torque, and how far the RMS ever rises above its running minimum). The peer of the
+`ellipse` curve is the same 100 trials, with the same draws, run with no model error and no learning: what its
+non-repetitive effects leave by themselves, and how much that alone varies from trial to trial."""
 
 import tempfile
 from pathlib import Path
@@ -8,14 +10,21 @@ from pathlib import Path
 import numpy as np
 
 from ilc_fmi import results
-from ilc_fmi.controller.convergence import scenario_table
+from ilc_fmi.controller.convergence import carried_noise_factor, scenario_table
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.robot.data import load_robot
 from ilc_fmi.scenario import load_scenario
 from ilc_fmi.scenario_source import REFERENCE
-from ilc_fmi.simulate import simulate
+from ilc_fmi.simulate import disturbance_alone, simulate
 
 SHOWN_TRIALS = (0, 1, 2, 3, 5, 10, 20, 50, 99)
+# The ellipse's non-repetitive effects, each as the plant parameters that switch it off at 0.
+EFFECTS = {
+    "rocking of the platform": ("platform_rock_rms",),
+    "jitter on the velocity differenced from the quantised position": ("encoder_resolution", "input_jitter"),
+    "friction variation": ("friction_variation",),
+    "translation of the platform": ("platform_accel_rms", "platform_accel_rms_z"),
+}
 
 
 def learning_gain_table(archives):
@@ -47,11 +56,13 @@ def rise_above_running_minimum(rms):
     return float(np.max(rms / np.minimum.accumulate(rms)) - 1.0)
 
 
-def learning_curves(archive, trials):
+def learning_curves(archive, trials, overrides=None):
+    """(Markdown lines, RMS per trial) of `trials` trials of `archive`."""
     with tempfile.TemporaryDirectory() as out:
-        summary = simulate(archive, out=out, trials=trials, echo=lambda line: None)
+        summary = simulate(archive, out=out, trials=trials, echo=lambda line: None, warn=lambda line: None,
+                           overrides=overrides, plots=False, compact=True)
         max_e, rms, tau_ratio = curves(summary, Path(out))
-    name = Path(archive).stem
+    name = Path(archive).stem + (", disturbance alone (no model error, no learning)" if overrides else "")
     lines = [f"### {name}: {trials} trials", "", "| trial | max abs e (deg) | RMS e (deg) | max abs tau_ilc / rated |",
              "|---:|---:|---:|---:|"]
     for k in SHOWN_TRIALS:
@@ -61,12 +72,55 @@ def learning_curves(archive, trials):
               f"the learned torque reaches at most {100 * tau_ratio.max():.1f} % of a joint's rated torque.", ""]
     lines.append("all trials, RMS (deg): " + " ".join(f"{v:.4f}" for v in rms))
     lines.append("all trials, max |e| (deg): " + " ".join(f"{v:.3f}" for v in max_e))
+    return "\n".join(lines), rms
+
+
+def disturbance_comparison(archive, learned_rms, trials):
+    """The ellipse's learned RMS beside what its disturbance leaves alone, over the same trials and draws."""
+    with tempfile.TemporaryDirectory() as work:
+        scenario = load_scenario(archive, work)
+        overrides = disturbance_alone(scenario)
+        gamma = float(scenario.units["controller"].parameters["gamma"])
+    text, alone = learning_curves(archive, trials, overrides)
+    late = slice(min(20, trials // 2), trials)
+    ratio = learned_rms[late].mean() / alone[late].mean()
+    lines = [text, "", f"| from trial {late.start} on | mean RMS (deg) | trial-to-trial spread (std / mean) |",
+             "|---|---:|---:|"]
+    for label, rms in (("learned", learned_rms[late]), ("disturbance alone", alone[late])):
+        lines.append(f"| {label} | {rms.mean():.4f} | {100 * rms.std() / rms.mean():.1f} % |")
+    lines += ["", f"learned / alone: {ratio:.3f} (learning that carries each trial's noise into the next, with "
+              f"nothing to filter it, at gamma {gamma}: {carried_noise_factor(gamma):.3f})"]
     return "\n".join(lines)
 
 
-def run(archives, trials=100):
+def effect_spread(archive, trials):
+    """Each non-repetitive effect of `archive` alone (no model error, no learning): its RMS and spread."""
+    with tempfile.TemporaryDirectory() as work:
+        alone = disturbance_alone(load_scenario(archive, work))
+    lines = [f"### {Path(archive).stem}: each non-repetitive effect alone (no model error, no learning, "
+             f"{trials} trials)", "", "| effect | mean RMS (deg) | trial-to-trial spread (std / mean) |",
+             "|---|---:|---:|"]
+    for label in EFFECTS:
+        off = {f"plant.{name}": "0" for other, others in EFFECTS.items() if other != label for name in others}
+        with tempfile.TemporaryDirectory() as out:
+            summary = simulate(archive, out=out, trials=trials, echo=lambda line: None, warn=lambda line: None,
+                               overrides={**alone, **off}, plots=False, compact=True)
+        rms = np.array([np.sqrt(np.mean(np.square(t["rms_error_deg"]))) for t in summary["trials"]])
+        lines.append(f"| {label} | {rms.mean():.4f} | {100 * rms.std() / rms.mean():.1f} % |")
+    return "\n".join(lines)
+
+
+def run(archives, native, trials=100):
+    """The table for every scenario in `archives`; the curves with the native controller's twins in `native`
+    (the same numbers to the bit as the Python-backed controller's, in less time)."""
     print(learning_gain_table(archives))
     print()
+    learned = {}
     for name in ("ellipse", "ideal"):
-        print(learning_curves(archives[name], trials))
+        text, learned[name] = learning_curves(native[name], trials)
+        print(text)
         print()
+    print(disturbance_comparison(native["ellipse"], learned["ellipse"], trials))
+    print()
+    print(effect_spread(native["ellipse"], max(5, trials * 3 // 10)))
+    print()
