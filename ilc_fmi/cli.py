@@ -175,8 +175,8 @@ def parser():
                               "Prints the convergence table (and Table III beside the paper's, for the paper's "
                               "experiment), and writes per-trial signals (CSV), learning memories, summary.json "
                               "and plots. A source (.toml) is packed into its archive first when needed. Warns "
-                              "when the error grows over 2 trials running or passes "
-                              f"{_divergence_bound():g} deg.")
+                              "when the RMS error grows over 2 trials running to {:g} times its lowest, or a "
+                              "joint's error passes {:g} deg.".format(*_divergence_limits()))
     simulate.add_argument("scenario", help=scenario_help)
     simulate.add_argument("--trials", type=int, help="number of trials (default: the scenario's)")
     simulate.add_argument("--out", help="results folder (default: results/<scenario file name>)")
@@ -260,10 +260,10 @@ def _version():
         return "(not installed)"
 
 
-def _divergence_bound():
-    from .simulate import DIVERGENCE_BOUND_DEG
+def _divergence_limits():
+    from .simulate import DIVERGENCE_BOUND_DEG, DIVERGENCE_RISE
 
-    return DIVERGENCE_BOUND_DEG
+    return DIVERGENCE_RISE, DIVERGENCE_BOUND_DEG
 
 
 if __name__ == "__main__":

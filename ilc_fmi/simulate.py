@@ -24,6 +24,9 @@ from .scenario_source import REFERENCE
 from .ssp import IDENTIFIER, ScenarioError
 
 DIVERGENCE_BOUND_DEG = 45.0  # far beyond any tracking error: the arm is running away
+# A rise that the draw of the non-repetitive effects cannot explain: over 100 trials of `ellipse`, its
+# RMS rises at most 1.36 times above the lowest (1.26 with no model error and no learning).
+DIVERGENCE_RISE = 1.5
 
 STEP_TOLERANCE = 1e-5  # relative: a step this close to the reference's period is that period (the controller's)
 
@@ -107,15 +110,20 @@ def _check_resume(summary, scenario, parameters, digest, out):
 
 
 def divergence(trials, bound_deg=None):
-    """Why the run looks divergent (the worst joint's max |e| rose over the last 2 trials, or passed
-    `bound_deg`, default DIVERGENCE_BOUND_DEG), or None."""
+    """Why the run looks divergent, or None: the worst joint's max |e| passed `bound_deg` (default
+    DIVERGENCE_BOUND_DEG), or the RMS error over all joints rose in the last 2 trials and now stands
+    DIVERGENCE_RISE times above its lowest so far."""
     bound_deg = DIVERGENCE_BOUND_DEG if bound_deg is None else bound_deg
     worst = [max(t["max_abs_error_deg"]) for t in trials]
     if worst and worst[-1] > bound_deg:
         return f"trial {trials[-1]['trial']}: max |e| {worst[-1]:.3g} deg is above {bound_deg:g} deg"
-    if len(worst) >= 3 and worst[-3] < worst[-2] < worst[-1]:
-        return (f"max |e| rose in 2 trials running: {worst[-3]:.3g} -> {worst[-2]:.3g} -> {worst[-1]:.3g} deg "
-                f"(trials {trials[-3]['trial']} to {trials[-1]['trial']}); lower gamma or add a Q-filter")
+    rms = [t["rms_all_deg"] for t in trials]
+    lowest = int(np.argmin(rms)) if rms else 0
+    if len(rms) >= 3 and rms[-3] < rms[-2] < rms[-1] and rms[-1] >= DIVERGENCE_RISE * rms[lowest]:
+        return (f"RMS error rose in 2 trials running, to {rms[-1] / rms[lowest]:.3g} times its lowest "
+                f"({rms[lowest]:.3g} deg in trial {trials[lowest]['trial']}): {rms[-3]:.3g} -> {rms[-2]:.3g} -> "
+                f"{rms[-1]:.3g} deg (trials {trials[-3]['trial']} to {trials[-1]['trial']}); lower gamma or add "
+                "a Q-filter")
     return None
 
 

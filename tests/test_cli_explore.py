@@ -145,13 +145,17 @@ def test_a_divergent_run_warns_and_can_fail(make_short_archive, tmp_path, monkey
     assert status == DIVERGED and "above 1e-06 deg" in results.read_summary(tmp_path / "b")["diverging"]
 
 
-def test_divergence_is_two_rises_running_or_a_runaway():
-    def trials(*worst):
-        return [{"trial": k, "max_abs_error_deg": [w, 0.0]} for k, w in enumerate(worst)]
+def test_divergence_is_two_rises_running_beyond_the_draws_spread_or_a_runaway():
+    def trials(*rms, worst=1.0):
+        return [{"trial": k, "rms_all_deg": r, "max_abs_error_deg": [worst, 0.0]} for k, r in enumerate(rms)]
 
-    assert divergence(trials(5.0, 1.0, 0.5, 0.6)) is None  # one rise is noise
-    assert "rose in 2 trials running: 0.5 -> 0.6 -> 0.7" in divergence(trials(5.0, 0.5, 0.6, 0.7))
-    assert divergence(trials(50.0)).startswith("trial 0: max |e| 50 deg is above 45 deg")
+    assert divergence(trials(5.0, 1.0, 0.5, 0.8)) is None  # one rise is noise
+    assert divergence(trials(5.0, 0.5, 0.6, 0.7)) is None  # 1.4 times the lowest: what a noisy trial can do
+    why = divergence(trials(5.0, 0.5, 0.6, 0.8))
+    assert why.startswith("RMS error rose in 2 trials running, to 1.6 times its lowest (0.5 deg in trial 1): "
+                          "0.5 -> 0.6 -> 0.8 deg (trials 1 to 3)"), why
+    assert divergence(trials(0.5, 0.6, 0.75)) is not None  # rising from trial 0 on
+    assert divergence(trials(1.0, worst=50.0)).startswith("trial 0: max |e| 50 deg is above 45 deg")
 
 
 def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):  # noqa: F811

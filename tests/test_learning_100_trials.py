@@ -9,7 +9,7 @@ learning law can hold the per-trial bound there. For `ellipse` the same bound ho
 consecutive trials, the last twenty trials are no worse than trials 20 to 39 (nothing winds up), and from
 trial 20 on the RMS stays within what learning that carries each trial's noise into the next can add to
 what the disturbance leaves alone (carried_noise_factor). In both the learned torque never leaves the
-joints' rated torque. The small-signal condition behind it, |Q (1 - gamma z^d T)| < 1 on every joint at
+joints' rated torque, and no run is taken for divergent (simulate's warning). The small-signal condition behind it, |Q (1 - gamma z^d T)| < 1 on every joint at
 every frequency, is checked for every shipped scenario.
 """
 
@@ -63,8 +63,11 @@ def check_learned_torque_within_rating(out):
 
 
 def run_trials(archive, out, trials=TRIALS, overrides=None):
-    return rms_per_trial(simulate(archive, out=out, trials=trials, echo=lambda line: None,
-                                  warn=lambda line: None, overrides=overrides, plots=False, compact=True))
+    """RMS per trial; the run must not have looked divergent (a converged run does not warn)."""
+    summary = simulate(archive, out=out, trials=trials, echo=lambda line: None, warn=lambda line: None,
+                       overrides=overrides, plots=False, compact=True)
+    assert "diverging" not in summary, summary["diverging"]
+    return rms_per_trial(summary)
 
 
 @pytest.mark.slow
