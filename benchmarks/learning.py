@@ -88,8 +88,8 @@ def disturbance_comparison(archive, learned_rms, trials):
              "|---|---:|---:|"]
     for label, rms in (("learned", learned_rms[late]), ("disturbance alone", alone[late])):
         lines.append(f"| {label} | {rms.mean():.4f} | {100 * rms.std() / rms.mean():.1f} % |")
-    lines += ["", f"learned / alone: {ratio:.3f} (learning that carries each trial's noise into the next, with "
-              f"nothing to filter it, at gamma {gamma}: {carried_noise_factor(gamma):.3f})"]
+    lines += ["", f"learned / alone: {ratio:.3f} (learning that carries each trial's noise into the next, where "
+              f"the loop follows and nothing filters, at gamma {gamma}: {carried_noise_factor(gamma):.3f})"]
     return "\n".join(lines)
 
 

@@ -2,15 +2,16 @@
 
 They run with the native controller, which computes what the Python-backed one does to the bit
 (test_native_controller_ellipse), in less time. `ideal` repeats exactly from trial to trial: its RMS error
-over all joints never rises more than 10 % above its running minimum. `ellipse` has what differs from
-trial to trial, and a trial's RMS varies with its draw by itself: with no model error and no learning the
-same trials spread by 5 % (std / mean) and rise 25 % above their running minimum over 100 trials, so no
-learning law can hold the per-trial bound there. For `ellipse` the same bound holds for the mean over ten
-consecutive trials, the last twenty trials are no worse than trials 20 to 39 (nothing winds up), and from
-trial 20 on the RMS stays within what learning that carries each trial's noise into the next can add to
-what the disturbance leaves alone (carried_noise_factor). In both the learned torque never leaves the
-joints' rated torque, and no run is taken for divergent (simulate's warning). The small-signal condition behind it, |Q (1 - gamma z^d T)| < 1 on every joint at
-every frequency, is checked for every shipped scenario.
+over all joints never rises more than 10 % above its running minimum. `ellipse` has what differs from trial
+to trial, and a trial's RMS varies with its draw by itself: with no model error and no learning the same
+trials spread by 5 % (std / mean) and rise 25 % above their running minimum over 100 trials, so no learning
+law can hold the per-trial bound there. For `ellipse` the same bound holds for the mean over ten consecutive
+trials, the last twenty trials are no worse than trials 20 to 39 (nothing winds up), and from trial 20 on
+the RMS stays within what learning that carries each trial's noise into the next adds, where the loop
+follows, to what the disturbance leaves alone (carried_noise_factor). In both the learned torque never
+leaves the joints' rated torque, and no run is taken for divergent (simulate's warning). The small-signal
+condition behind it, |Q (1 - gamma z^d T)| < 1 on every joint at every frequency, is checked for every
+shipped scenario.
 """
 
 import tempfile

@@ -107,10 +107,11 @@ def scenario_table(scenario, reference):
 
 def carried_noise_factor(gamma):
     """How far learning raises the RMS error a trial-to-trial disturbance leaves by itself, once the
-    repetitive error is learned: sqrt(1 + gamma / (2 - gamma)), for 0 <= gamma < 2.
+    repetitive error is learned, in the band where the loop follows (T = 1) and the Q-filter passes:
+    sqrt(1 + gamma / (2 - gamma)), for 0 <= gamma < 2.
 
     The learned torque then carries the earlier trials' non-repetitive responses, L_k = (1 - gamma) L_{k-1}
-    + gamma n_{k-1} (T = 1 and no Q-filter: the worst case), so var L = gamma / (2 - gamma) var n for
-    independent draws n, and the error n_k - L_k has the RMS of n times this factor (1.118 at gamma 0.4).
-    A Q-filter and T < 1 at the noise's frequencies lower it."""
+    + gamma n_{k-1}, so var L = gamma / (2 - gamma) var n for independent draws n, and the error n_k - L_k
+    has the RMS of n times this factor (1.118 at gamma 0.4). Per frequency it is 1 + |gamma Q T|^2 /
+    (1 - |Q (1 - gamma z^d T)|^2): a Q-filter lowers it, a closed loop that peaks (|T| > 1) raises it."""
     return float(np.sqrt(1.0 + gamma / (2.0 - gamma)))
