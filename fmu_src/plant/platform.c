@@ -1,5 +1,6 @@
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "platform.h"
 
@@ -84,13 +85,21 @@ void platform_draw(Platform *pf, int seed, int trial, double accel_rms, double a
         }
     }
     draw_rocking(pf, seed, trial, rocking);
+    pf->cached = 0;
     pf->ready = 1;
 }
 
-void platform_gravity(const Platform *pf, const double g[3], double t, double g_eff[3], double a_base[3],
+void platform_gravity(Platform *pf, const double g[3], double t, double g_eff[3], double a_base[3],
                       double alpha[2]) {
     double g_tilt[3], theta[2] = {0.0, 0.0};
     int j, k;
+    if (pf->cached && t == pf->cached_t && g[0] == pf->cached_g[0] && g[1] == pf->cached_g[1] &&
+        g[2] == pf->cached_g[2]) {
+        memcpy(g_eff, pf->cached_g_eff, sizeof(pf->cached_g_eff));
+        memcpy(a_base, pf->cached_a_base, sizeof(pf->cached_a_base));
+        memcpy(alpha, pf->cached_alpha, sizeof(pf->cached_alpha));
+        return;
+    }
     for (j = 0; j < 3; j++) {
         double sum = 0.0;
         if (pf->amplitude[j] != 0.0) {
@@ -128,4 +137,10 @@ void platform_gravity(const Platform *pf, const double g[3], double t, double g_
         g_tilt[2] = sy * x1 + cy * z1;
     }
     for (j = 0; j < 3; j++) g_eff[j] = g_tilt[j] - a_base[j];
+    pf->cached = 1;
+    pf->cached_t = t;
+    memcpy(pf->cached_g, g, sizeof(pf->cached_g));
+    memcpy(pf->cached_g_eff, g_eff, sizeof(pf->cached_g_eff));
+    memcpy(pf->cached_a_base, a_base, sizeof(pf->cached_a_base));
+    memcpy(pf->cached_alpha, alpha, sizeof(pf->cached_alpha));
 }

@@ -39,6 +39,10 @@ typedef struct {
     double rock_phase[2][ROCK_SINES];
     double pivot_height;                 /* m */
     double friction_factor[N_JOINTS];    /* this trial's factor on damping and Coulomb friction */
+    /* The last platform_gravity result and its (t, g): RK4's two mid-step stages, and each sub-step's
+       last stage and the next one's first, ask for the same time; drawing clears it. */
+    int cached;
+    double cached_t, cached_g[3], cached_g_eff[3], cached_a_base[3], cached_alpha[2];
 } Platform;
 
 typedef struct {
@@ -49,8 +53,9 @@ void platform_draw(Platform *pf, int seed, int trial, double accel_rms, double a
                    double f_max, double tilt_max, const PlatformRocking *rocking);
 
 /* Effective gravity, base acceleration and base angular acceleration (about x, y) at time t for the
-   gravity vector g (all in the base frame). */
-void platform_gravity(const Platform *pf, const double g[3], double t, double g_eff[3], double a_base[3],
+   gravity vector g (all in the base frame). Asked again for the same t and g, it returns the values it
+   computed then, which are the same to the bit. */
+void platform_gravity(Platform *pf, const double g[3], double t, double g_eff[3], double a_base[3],
                       double alpha[2]);
 
 /* Uniform in [0, 1) from (seed, trial, index, salt): reproducible draws that need no stored state. */
