@@ -288,6 +288,45 @@ def test_reset_returns_every_variable_to_its_start_value(native_fmu, controller_
     c.free()
 
 
+def test_a_reset_reuses_the_reference_only_while_its_file_and_the_model_stay_the_same(native_fmu,
+                                                                                     controller_reference, tmp_path):
+    """The reference and tau_id of the last initialisation serve the next trial (no reading and no rnea
+    over the whole reference again) only while the file holds the same bytes and the nominal model is
+    the same; otherwise the new file or model is read, as a fresh instance would."""
+    ref = read_reference(controller_reference)
+    path = tmp_path / "reference.csv"
+    write_reference(path, ref)
+
+    def trial_start(c, settings):
+        c.start({"reference": str(path), **settings})
+        c.fmu.setReal(c.joints("q") + c.joints("qd"), _measurement(ref, 0.0))
+        c.fmu.exitInitializationMode()
+        c.fmu.doStep(0.0, ref.dt)
+        values = c.fmu.getReal(c.joints("tau_id"))
+        c.fmu.reset()
+        return values
+
+    def fresh(settings):
+        c = Controller(native_fmu)
+        values = trial_start(c, settings)
+        c.free()
+        return values
+
+    c = Controller(native_fmu)
+    first = trial_start(c, {})
+    assert trial_start(c, {}) == first
+    write_reference(path, Reference(ref.time, ref.q_d + 0.1, ref.qd_d, ref.qdd_d))
+    moved = trial_start(c, {})
+    assert moved != first and moved == fresh({})
+    heavier = trial_start(c, {"nominal.mass[4]": 9.0})
+    assert heavier != moved and heavier == fresh({"nominal.mass[4]": 9.0})
+    path.write_text("time\n")
+    with pytest.raises(FMICallException):
+        trial_start(c, {})
+    assert c.message().endswith("reference.csv: header is not 'time,q_d[1],...' with 22 columns")
+    c.free()
+
+
 def test_fmu_states_are_refused_with_a_message(native_fmu):
     c = Controller(native_fmu)
     with pytest.raises(FMICallException):

@@ -26,11 +26,16 @@ typedef struct {
     char *strings[N_STRING_VR]; /* reference, memory_in, memory_out: the instance's own copies */
     /* What the instance keeps, from instantiation on. */
     char *resources; /* the resources folder, with a trailing '/'; NULL when the host gave none */
+    /* The last initialization's reference and tau_id, kept across resets: the next trial reuses them
+       when the file holds the same bytes and the nominal model is the same (trial after trial). */
+    Reference ref;
+    double *ref_tau_id;       /* tau_id on the reference's samples */
+    char *ref_bytes;          /* the file as it was parsed */
+    size_t ref_size;
+    double ref_p_nominal[N_P]; /* the nominal model tau_id was computed with */
     /* From the end of initialization on; released by a reset. */
     int initialized;          /* parameters are fixed */
     Gains gains;
-    Reference ref;
-    double *ref_tau_id;       /* tau_id on the reference's samples */
     double *memory_in;        /* tau_ilc as read from memory_in, memory_rows x 7; NULL in trial 0 */
     size_t memory_rows;
     double *grid_q_d, *grid_qd_d, *grid_tau_id; /* the reference resampled onto another step's grid */

@@ -347,6 +347,12 @@ static int finish(const char *path, Table *table, Reference *ref, char *msg, siz
 
 int reference_read(const char *path, Reference *ref, char *msg, size_t msg_size)
 {
+    return reference_read_bytes(path, ref, NULL, NULL, msg, msg_size);
+}
+
+int reference_read_bytes(const char *path, Reference *ref, char **bytes, size_t *bytes_size, char *msg,
+                         size_t msg_size)
+{
     char *data = NULL, reason[256], header[256];
     const char *line_end, *first, *last, *end;
     size_t size = 0, bad_at = 0;
@@ -389,22 +395,26 @@ int reference_read(const char *path, Reference *ref, char *msg, size_t msg_size)
     }
     result = parse_rows(line_end + (line_end < end), end, locale, &table, reason, sizeof reason);
     number_locale_free(locale);
-    free(data);
     if (result != 0) {
         snprintf(msg, msg_size, "%s: cannot read the reference: %s", path, reason);
-        free(table.values);
-        return -1;
+    } else {
+        if (table.rows == 0 && table.columns == 0)
+            table.columns = 1; /* what loadtxt(ndmin=2) returns for no data: shape (0, 1) */
+        if (table.rows < 2 || table.columns != REFERENCE_COLUMNS) {
+            snprintf(msg, msg_size, "%s: expected at least 2 rows of %d values, got (%lu, %lu)", path,
+                     REFERENCE_COLUMNS, (unsigned long)table.rows, (unsigned long)table.columns);
+            result = -1;
+        } else {
+            result = finish(path, &table, ref, msg, msg_size);
+        }
     }
-    if (table.rows == 0 && table.columns == 0)
-        table.columns = 1; /* what loadtxt(ndmin=2) returns for no data: shape (0, 1) */
-    if (table.rows < 2 || table.columns != REFERENCE_COLUMNS) {
-        snprintf(msg, msg_size, "%s: expected at least 2 rows of %d values, got (%lu, %lu)", path, REFERENCE_COLUMNS,
-                 (unsigned long)table.rows, (unsigned long)table.columns);
-        free(table.values);
-        return -1;
-    }
-    result = finish(path, &table, ref, msg, msg_size);
     free(table.values);
+    if (result == 0 && bytes != NULL) {
+        *bytes = data;
+        *bytes_size = size;
+    } else {
+        free(data);
+    }
     return result;
 }
 

@@ -13,6 +13,7 @@
 #define REFERENCE_COLUMNS 22
 #define REFERENCE_MAX_BYTES ((size_t)256 << 20)
 #define reference_read INTERNAL_NAME(reference_read)
+#define reference_read_bytes INTERNAL_NAME(reference_read_bytes)
 #define reference_free INTERNAL_NAME(reference_free)
 
 typedef struct {
@@ -27,6 +28,11 @@ typedef struct {
 /* Read and check the file as reference_file.read_reference does (header, >= 2 rows of 22 values, all
  * finite, time from 0 equally spaced). Returns 0, or -1 with the whole line in msg (path first). */
 int reference_read(const char *path, Reference *ref, char *msg, size_t msg_size);
+
+/* reference_read, and on success the file's bytes that were parsed (malloc'ed, free() them) in *bytes,
+ * *bytes_size: what a later read can be compared with. */
+int reference_read_bytes(const char *path, Reference *ref, char **bytes, size_t *bytes_size, char *msg,
+                         size_t msg_size);
 
 /* Release what reference_read allocated; safe on a zeroed Reference and twice. */
 void reference_free(Reference *ref);
