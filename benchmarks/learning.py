@@ -56,14 +56,14 @@ def rise_above_running_minimum(rms):
     return float(np.max(rms / np.minimum.accumulate(rms)) - 1.0)
 
 
-def learning_curves(archive, trials, overrides=None):
-    """(Markdown lines, RMS per trial) of `trials` trials of `archive`."""
+def learning_curves(archive, trials, overrides=None, label=""):
+    """(Markdown lines, RMS per trial) of `trials` trials of `archive`, with `overrides` (--set) if given."""
     with tempfile.TemporaryDirectory() as out:
         summary = simulate(archive, out=out, trials=trials, echo=lambda line: None, warn=lambda line: None,
                            overrides=overrides, plots=False, compact=True)
         max_e, rms, tau_ratio = curves(summary, Path(out))
-    name = Path(archive).stem + (", disturbance alone (no model error, no learning)" if overrides else "")
-    lines = [f"### {name}: {trials} trials", "", "| trial | max abs e (deg) | RMS e (deg) | max abs tau_ilc / rated |",
+    lines = [f"### {Path(archive).stem}{label}: {trials} trials", "",
+             "| trial | max abs e (deg) | RMS e (deg) | max abs tau_ilc / rated |",
              "|---:|---:|---:|---:|"]
     for k in SHOWN_TRIALS:
         if k < trials:
@@ -80,8 +80,9 @@ def disturbance_comparison(archive, learned_rms, trials):
     with tempfile.TemporaryDirectory() as work:
         scenario = load_scenario(archive, work)
         overrides = disturbance_alone(scenario)
-        gamma = float(scenario.units["controller"].parameters["gamma"])
-    text, alone = learning_curves(archive, trials, overrides)
+        controller = scenario.units["controller"]
+        gamma = float(controller.parameters.get("gamma", controller.variables["gamma"].start))
+    text, alone = learning_curves(archive, trials, overrides, ", disturbance alone (no model error, no learning)")
     late = slice(min(20, trials // 2), trials)
     ratio = learned_rms[late].mean() / alone[late].mean()
     lines = [text, "", f"| from trial {late.start} on | mean RMS (deg) | trial-to-trial spread (std / mean) |",

@@ -24,8 +24,8 @@ from .scenario_source import REFERENCE
 from .ssp import IDENTIFIER, ScenarioError
 
 DIVERGENCE_BOUND_DEG = 45.0  # far beyond any tracking error: the arm is running away
-# A rise that the draw of the non-repetitive effects cannot explain: over 100 trials of `ellipse`, its
-# RMS rises at most 1.36 times above the lowest (1.26 with no model error and no learning).
+# A rise that the draw of the non-repetitive effects cannot explain: over 100 trials of `ellipse` the RMS
+# reaches at most 1.36 times its lowest (1.26 with no model error and no learning).
 DIVERGENCE_RISE = 1.5
 
 STEP_TOLERANCE = 1e-5  # relative: a step this close to the reference's period is that period (the controller's)
@@ -111,8 +111,8 @@ def _check_resume(summary, scenario, parameters, digest, out):
 
 def divergence(trials, bound_deg=None):
     """Why the run looks divergent, or None: the worst joint's max |e| passed `bound_deg` (default
-    DIVERGENCE_BOUND_DEG), or the RMS error over all joints rose in the last 2 trials and now stands
-    DIVERGENCE_RISE times above its lowest so far."""
+    DIVERGENCE_BOUND_DEG), or the RMS error over all joints rose in the last 2 trials and now stands at
+    DIVERGENCE_RISE times its lowest so far or more."""
     bound_deg = DIVERGENCE_BOUND_DEG if bound_deg is None else bound_deg
     worst = [max(t["max_abs_error_deg"]) for t in trials]
     if worst and worst[-1] > bound_deg:

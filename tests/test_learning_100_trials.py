@@ -92,7 +92,8 @@ def test_hundred_trials_of_ellipse_converge_without_wind_up(native_archives, tmp
     with tempfile.TemporaryDirectory() as work:
         scenario = load_scenario(archive, work)
         overrides = disturbance_alone(scenario)
-        gamma = float(scenario.units["controller"].parameters["gamma"])
+        controller = scenario.units["controller"]
+        gamma = float(controller.parameters.get("gamma", controller.variables["gamma"].start))
     alone = run_trials(archive, tmp_path / "alone", trials=40, overrides=overrides)
     # 3 % for the means' own spread over 80 and 40 trials (about 1 % each)
     assert rms[20:].mean() <= 1.03 * carried_noise_factor(gamma) * alone.mean(), (rms[20:].mean(), alone.mean())
