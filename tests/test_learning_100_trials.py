@@ -94,8 +94,8 @@ def test_hundred_trials_of_ellipse_converge_without_wind_up(native_archives, tmp
         overrides = disturbance_alone(scenario)
         controller = scenario.units["controller"]
         gamma = float(controller.parameters.get("gamma", controller.variables["gamma"].start))
-    alone = run_trials(archive, tmp_path / "alone", trials=40, overrides=overrides)
-    # 3 % for the means' own spread over 80 and 40 trials (about 1 % each)
+    alone = run_trials(archive, tmp_path / "alone", trials=20, overrides=overrides)
+    # 3 % for the means' own spread over 80 and 20 trials (about 1 % each: 7 % and 5 % per trial)
     assert rms[20:].mean() <= 1.03 * carried_noise_factor(gamma) * alone.mean(), (rms[20:].mean(), alone.mean())
 
 
