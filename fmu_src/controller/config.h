@@ -16,6 +16,16 @@
 #define STEP_TOLERANCE 1e-5 /* relative, on the communication step size */
 #define GRID_TOLERANCE 0.05 /* in samples, on the communication point */
 
+/* The last initialization's reference and tau_id, kept across resets: the next trial reuses them when the
+   file holds the same bytes and the nominal model is the same (trial after trial). */
+typedef struct {
+    Reference ref;
+    double *tau_id;         /* tau_id on the reference's samples */
+    char *bytes;            /* the file as it was parsed */
+    size_t size;
+    double p_nominal[N_P];  /* the nominal model tau_id was computed with */
+} KeptReference;
+
 typedef struct {
     double time;
     /* The variables. */
@@ -26,13 +36,7 @@ typedef struct {
     char *strings[N_STRING_VR]; /* reference, memory_in, memory_out: the instance's own copies */
     /* What the instance keeps, from instantiation on. */
     char *resources; /* the resources folder, with a trailing '/'; NULL when the host gave none */
-    /* The last initialization's reference and tau_id, kept across resets: the next trial reuses them
-       when the file holds the same bytes and the nominal model is the same (trial after trial). */
-    Reference ref;
-    double *ref_tau_id;       /* tau_id on the reference's samples */
-    char *ref_bytes;          /* the file as it was parsed */
-    size_t ref_size;
-    double ref_p_nominal[N_P]; /* the nominal model tau_id was computed with */
+    KeptReference kept;
     /* From the end of initialization on; released by a reset. */
     int initialized;          /* parameters are fixed */
     Gains gains;

@@ -148,12 +148,10 @@ static void release_run(ModelData *m) {
 }
 
 static void forget_reference(ModelData *m) {
-    reference_free(&m->ref);
-    free(m->ref_tau_id);
-    free(m->ref_bytes);
-    m->ref_tau_id = NULL;
-    m->ref_bytes = NULL;
-    m->ref_size = 0;
+    reference_free(&m->kept.ref);
+    free(m->kept.tau_id);
+    free(m->kept.bytes);
+    memset(&m->kept, 0, sizeof(m->kept));
 }
 
 static void release_strings(ModelData *m) {
@@ -173,21 +171,14 @@ void model_free(ModelData *m) {
 }
 
 void model_set_start_values(ModelData *m) {
-    char *resources = m->resources, *ref_bytes = m->ref_bytes;
-    const Reference ref = m->ref;
-    double *ref_tau_id = m->ref_tau_id, ref_p_nominal[N_P];
-    const size_t ref_size = m->ref_size;
+    char *resources = m->resources;
+    const KeptReference kept = m->kept;
     unsigned int vr;
     release_run(m);
     release_strings(m);
-    memcpy(ref_p_nominal, m->ref_p_nominal, sizeof(ref_p_nominal));
     memset(m, 0, sizeof(*m));
     m->resources = resources;
-    m->ref = ref;
-    m->ref_tau_id = ref_tau_id;
-    m->ref_bytes = ref_bytes;
-    m->ref_size = ref_size;
-    memcpy(m->ref_p_nominal, ref_p_nominal, sizeof(ref_p_nominal));
+    m->kept = kept;
     for (vr = 0; vr < N_REAL_VR; vr++) {
         double *ref = real_ref(m, vr);
         if (ref && REAL_VARIABLES[vr].has_start) *ref = REAL_VARIABLES[vr].start;
@@ -230,9 +221,9 @@ static int reference_unchanged(const ModelData *m, const char *path) {
     char *data = NULL, reason[256];
     size_t size = 0;
     int same;
-    if (!m->ref_tau_id || memcmp(m->p_nominal, m->ref_p_nominal, sizeof(m->p_nominal)) != 0) return 0;
+    if (!m->kept.tau_id || memcmp(m->p_nominal, m->kept.p_nominal, sizeof(m->p_nominal)) != 0) return 0;
     if (files_read_regular(path, REFERENCE_MAX_BYTES, &data, &size, NULL, reason, sizeof(reason)) != 0) return 0;
-    same = size == m->ref_size && memcmp(data, m->ref_bytes, size) == 0;
+    same = size == m->kept.size && memcmp(data, m->kept.bytes, size) == 0;
     free(data);
     return same;
 }
@@ -254,7 +245,7 @@ static ModelStatus read_reference(ModelData *m, char *msg) {
         return MODEL_OK;
     }
     forget_reference(m);
-    failed = reference_read_bytes(path, &m->ref, &m->ref_bytes, &m->ref_size, msg, MODEL_MESSAGE_SIZE);
+    failed = reference_read_bytes(path, &m->kept.ref, &m->kept.bytes, &m->kept.size, msg, MODEL_MESSAGE_SIZE);
     free(path);
     if (failed) return MODEL_ERROR;
     for (i = 0; i < N_P; i++) {
@@ -265,13 +256,13 @@ static ModelStatus read_reference(ModelData *m, char *msg) {
             return error(msg, "%s = %s must be finite", REAL_VARIABLES[VR_NOMINAL + i].name, number);
         }
     }
-    m->ref_tau_id = inverse_dynamics(m, m->ref.n, m->ref.q_d, m->ref.qd_d, m->ref.qdd_d);
-    if (!m->ref_tau_id) {
-        const unsigned long n = (unsigned long)m->ref.n;
+    m->kept.tau_id = inverse_dynamics(m, m->kept.ref.n, m->kept.ref.q_d, m->kept.ref.qd_d, m->kept.ref.qdd_d);
+    if (!m->kept.tau_id) {
+        const unsigned long n = (unsigned long)m->kept.ref.n;
         forget_reference(m);
         return error(msg, "out of memory for tau_id of %lu samples", n);
     }
-    memcpy(m->ref_p_nominal, m->p_nominal, sizeof(m->p_nominal));
+    memcpy(m->kept.p_nominal, m->p_nominal, sizeof(m->p_nominal));
     return MODEL_OK;
 }
 
@@ -299,16 +290,16 @@ static ModelStatus start_trial(ModelData *m, char *msg) {
     }
     /* Sample 0 (t = 0) is the same on every grid: computed now on the reference's own grid, which the trial
        keeps if the host steps with the reference's sample period. */
-    if (m->memory_in && m->memory_rows == m->ref.n) {
+    if (m->memory_in && m->memory_rows == m->kept.ref.n) {
         tau_ilc = m->memory_in;
     } else if (m->memory_in) {
-        first_row = (double *)calloc(m->ref.n * N_JOINTS, sizeof(double));
+        first_row = (double *)calloc(m->kept.ref.n * N_JOINTS, sizeof(double));
         if (!first_row) return error(msg, "out of memory");
         memcpy(first_row, m->memory_in, N_JOINTS * sizeof(double));
         tau_ilc = first_row;
     }
-    failed = law_trial_init(&m->trial_data, m->ref.n, m->ref.dt, m->ref.q_d, m->ref.qd_d, m->ref_tau_id, tau_ilc, g,
-                            msg, MODEL_MESSAGE_SIZE);
+    failed = law_trial_init(&m->trial_data, m->kept.ref.n, m->kept.ref.dt, m->kept.ref.q_d, m->kept.ref.qd_d,
+                            m->kept.tau_id, tau_ilc, g, msg, MODEL_MESSAGE_SIZE);
     free(first_row);
     if (failed) return MODEL_ERROR;
     compute(m, 0);
@@ -349,7 +340,7 @@ ModelStatus model_terminate(ModelData *m, char *msg) {
 /* The first step sets the trial's grid t_n = n h; on another h than the reference's, the reference is
    resampled onto it and tau_id computed there. */
 static ModelStatus fix_grid(ModelData *m, double t0, double h, char *msg) {
-    const Reference *ref = &m->ref;
+    const Reference *ref = &m->kept.ref;
     const double duration = ref->time[ref->n - 1];
     char step[32], at[32], span[32];
     size_t n = ref->n;
