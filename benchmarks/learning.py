@@ -11,6 +11,7 @@ import numpy as np
 
 from ilc_fmi import results
 from ilc_fmi.controller.convergence import carried_noise_factor, scenario_table
+from ilc_fmi.initial_state import parameter_value
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.robot.data import load_robot
 from ilc_fmi.scenario import load_scenario
@@ -40,11 +41,16 @@ def learning_gain_table(archives):
     return "\n".join(lines)
 
 
+def rms_per_trial(summary):
+    """RMS error over all joints per trial, degrees."""
+    return np.array([np.sqrt(np.mean(np.square(t["rms_error_deg"]))) for t in summary["trials"]])
+
+
 def curves(summary, out):
     """Per trial: max |e| (deg, over the joints), RMS (deg, all joints), max |tau_ilc| / rated torque."""
     rated = load_robot().tau_max
     max_e = np.array([max(t["max_abs_error_deg"]) for t in summary["trials"]])
-    rms = np.array([np.sqrt(np.mean(np.square(t["rms_error_deg"]))) for t in summary["trials"]])
+    rms = rms_per_trial(summary)
     tau_ratio = np.zeros(len(rms))
     for k in range(1, len(rms)):
         tau_ratio[k] = (np.abs(np.load(results.memory_path(out, k))).max(axis=0) / rated).max()
@@ -80,8 +86,7 @@ def disturbance_comparison(archive, learned_rms, trials):
     with tempfile.TemporaryDirectory() as work:
         scenario = load_scenario(archive, work)
         overrides = disturbance_alone(scenario)
-        controller = scenario.units["controller"]
-        gamma = float(controller.parameters.get("gamma", controller.variables["gamma"].start))
+        gamma = float(parameter_value(scenario.units["controller"], "gamma"))
     text, alone = learning_curves(archive, trials, overrides, ", disturbance alone (no model error, no learning)")
     late = slice(min(20, trials // 2), trials)
     ratio = learned_rms[late].mean() / alone[late].mean()
@@ -106,7 +111,7 @@ def effect_spread(archive, trials):
         with tempfile.TemporaryDirectory() as out:
             summary = simulate(archive, out=out, trials=trials, echo=lambda line: None, warn=lambda line: None,
                                overrides={**alone, **off}, plots=False, compact=True)
-        rms = np.array([np.sqrt(np.mean(np.square(t["rms_error_deg"]))) for t in summary["trials"]])
+        rms = rms_per_trial(summary)
         lines.append(f"| {label} | {rms.mean():.4f} | {100 * rms.std() / rms.mean():.1f} % |")
     return "\n".join(lines)
 

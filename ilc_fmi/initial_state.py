@@ -59,10 +59,13 @@ def nominal_parameter_vector(unit):
                      for p in P.PARAMETERS])
 
 
+def parameter_value(unit, name):
+    """A loaded unit's parameter: the value the scenario sets, else the FMU's start value (as given)."""
+    return unit.parameters.get(name, unit.variables[name].start)
+
+
 def joint_vector(unit, stem):
-    variables = unit.variables
-    return np.array([float(unit.parameters.get(f"{stem}[{i}]", variables[f"{stem}[{i}]"].start))
-                     for i in range(1, N_JOINTS + 1)])
+    return np.array([float(parameter_value(unit, f"{stem}[{i}]")) for i in range(1, N_JOINTS + 1)])
 
 
 def scenario_settled_start(scenario, reference, tau_ilc0):

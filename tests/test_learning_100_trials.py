@@ -23,6 +23,7 @@ from scipy.signal import lfilter
 
 from ilc_fmi import results
 from ilc_fmi.controller.convergence import carried_noise_factor, scenario_table
+from ilc_fmi.initial_state import parameter_value
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.robot.data import load_robot
 from ilc_fmi.scenario import load_scenario
@@ -92,8 +93,7 @@ def test_hundred_trials_of_ellipse_converge_without_wind_up(native_archives, tmp
     with tempfile.TemporaryDirectory() as work:
         scenario = load_scenario(archive, work)
         overrides = disturbance_alone(scenario)
-        controller = scenario.units["controller"]
-        gamma = float(controller.parameters.get("gamma", controller.variables["gamma"].start))
+        gamma = float(parameter_value(scenario.units["controller"], "gamma"))
     alone = run_trials(archive, tmp_path / "alone", trials=20, overrides=overrides)
     # 3 % for the means' own spread over 80 and 20 trials (about 1 % each: 7 % and 5 % per trial)
     assert rms[20:].mean() <= 1.03 * carried_noise_factor(gamma) * alone.mean(), (rms[20:].mean(), alone.mean())
