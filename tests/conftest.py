@@ -4,6 +4,10 @@ from pathlib import Path
 
 import pytest
 
+# The scenario builds are registered here, once: a session fixture imported into each test module would be a
+# fixture of that module, built again for every module that uses it.
+from scenario_builds import full_build, make_short_archive, native_archives  # noqa: F401
+
 
 @pytest.fixture(scope="session")
 def build_dir(tmp_path_factory) -> Path:

@@ -1,4 +1,4 @@
-"""Fixtures for the scenario tests: the real scenarios built once, and quick archives on a short reference."""
+"""The scenario builds the tests share (registered as fixtures in conftest.py) and helpers to alter archives."""
 
 import shutil
 import zipfile

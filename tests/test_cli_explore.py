@@ -6,7 +6,7 @@ import shutil
 
 import numpy as np
 import pytest
-from scenario_builds import SHORT_SOURCE, full_build, make_short_archive  # noqa: F401  (fixtures)
+from scenario_builds import SHORT_SOURCE
 
 from ilc_fmi import results
 from ilc_fmi import simulate as simulate_module
@@ -39,7 +39,7 @@ def test_scenarios_lists_the_shipped_ones_and_the_local_sources(tmp_path, monkey
     assert any(line.split()[:3] == ["mine", "mine.toml", "My"] and line.endswith("My own") for line in lines)
 
 
-def test_show_lists_every_parameter_with_value_unit_range_and_description(full_build, capsys):  # noqa: F811
+def test_show_lists_every_parameter_with_value_unit_range_and_description(full_build, capsys):
     archive = full_build["archive"]["ellipse"]
     assert main(["show", str(alone(archive, archive.parent / "alone")), "--set", "controller.gamma=0.25"]) == 0
     out = capsys.readouterr().out
@@ -58,7 +58,7 @@ def test_show_lists_every_parameter_with_value_unit_range_and_description(full_b
         assert shown == names - SET_BY_THE_MASTER
 
 
-def test_set_gives_the_same_run_as_an_archive_with_those_values(make_short_archive, tmp_path):  # noqa: F811
+def test_set_gives_the_same_run_as_an_archive_with_those_values(make_short_archive, tmp_path):
     changed = SHORT_SOURCE.replace("gamma = 1.0", "gamma = 0.5").replace("platform_accel_rms = 0.1",
                                                                         "platform_accel_rms = 0.1\npayload_mass = 2.0")
     packed = simulate(make_short_archive(changed), out=tmp_path / "packed", trials=2, echo=quiet)
@@ -73,7 +73,7 @@ def test_set_gives_the_same_run_as_an_archive_with_those_values(make_short_archi
     assert overridden["trials"] == packed["trials"]
 
 
-def test_set_vectors_and_trial_settings(make_short_archive, tmp_path):  # noqa: F811
+def test_set_vectors_and_trial_settings(make_short_archive, tmp_path):
     summary = simulate(make_short_archive(), out=tmp_path / "out", echo=quiet,
                        overrides={"controller.Kd": "[70, 70, 50, 40, 15, 12, 8]", "trials.count": "1",
                                   "plant.seed": "9"})
@@ -95,7 +95,7 @@ def test_set_vectors_and_trial_settings(make_short_archive, tmp_path):  # noqa: 
     ("trials.count=0", "count = 0 must be from 1"),
     ("trials.step_size=0.002", "trial settings are count, seed"),
 ])
-def test_set_refuses_what_the_archive_would_refuse_in_one_line(make_short_archive, tmp_path, capsys,  # noqa: F811
+def test_set_refuses_what_the_archive_would_refuse_in_one_line(make_short_archive, tmp_path, capsys,
                                                                item, message):
     archive = alone(make_short_archive(), tmp_path / "alone")
     assert main(["simulate", str(archive), "--out", str(tmp_path / "out"), "--set", item]) == 1
@@ -104,7 +104,7 @@ def test_set_refuses_what_the_archive_would_refuse_in_one_line(make_short_archiv
     assert not (tmp_path / "out" / "summary.json").exists()
 
 
-def test_resume_compares_the_values_set_too(make_short_archive, tmp_path):  # noqa: F811
+def test_resume_compares_the_values_set_too(make_short_archive, tmp_path):
     archive = make_short_archive()
     simulate(archive, out=tmp_path / "out", trials=1, echo=quiet, overrides={"controller.gamma": "0.5"})
     with pytest.raises(ResultsError, match=r"controller.gamma 0.5 -> 0.6"):
@@ -115,7 +115,7 @@ def test_resume_compares_the_values_set_too(make_short_archive, tmp_path):  # no
     assert [t["trial"] for t in resumed["trials"]] == [0, 1]
 
 
-def test_simulate_takes_a_source_or_a_name_and_packs_it(full_build, tmp_path, monkeypatch, capsys):  # noqa: F811
+def test_simulate_takes_a_source_or_a_name_and_packs_it(full_build, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "mine.toml").write_text(SHORT_SOURCE.replace('name = "short"', 'name = "mine"'))
     build_dir = str(full_build["reference"].parent)
@@ -130,13 +130,13 @@ def test_simulate_takes_a_source_or_a_name_and_packs_it(full_build, tmp_path, mo
     assert "nothing: no such scenario here or among the shipped ones (ellipse, " in capsys.readouterr().err
 
 
-def test_table_iii_only_for_the_papers_experiment(full_build, tmp_path, capsys):  # noqa: F811
+def test_table_iii_only_for_the_papers_experiment(full_build, tmp_path, capsys):
     archive = alone(full_build["archive"]["ellipse"], tmp_path / "alone")
     assert main(["simulate", str(archive), "--trials", "1", "--out", str(tmp_path / "out")]) == 0
     assert "Table III" in capsys.readouterr().out
 
 
-def test_a_divergent_run_warns_and_can_fail(make_short_archive, tmp_path, monkeypatch, capsys):  # noqa: F811
+def test_a_divergent_run_warns_and_can_fail(make_short_archive, tmp_path, monkeypatch, capsys):
     archive = alone(make_short_archive(), tmp_path / "alone")
     monkeypatch.setattr(simulate_module, "DIVERGENCE_BOUND_DEG", 1e-6)  # any error counts as runaway here
     assert main(["simulate", str(archive), "--trials", "1", "--out", str(tmp_path / "a")]) == 0
@@ -158,7 +158,7 @@ def test_divergence_is_two_rises_running_beyond_the_draws_spread_or_a_runaway():
     assert divergence(trials(1.0, worst=50.0)).startswith("trial 0: max |e| 50 deg is above 45 deg")
 
 
-def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):  # noqa: F811
+def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):
     class Terminal(io.StringIO):
         def isatty(self):
             return True
@@ -184,7 +184,7 @@ def test_version(capsys):
     assert done.value.code == 0 and capsys.readouterr().out.startswith("ilc-fmi ")
 
 
-def test_the_interrupt_hint_is_the_command_to_run(make_short_archive, tmp_path, monkeypatch, capsys):  # noqa: F811
+def test_the_interrupt_hint_is_the_command_to_run(make_short_archive, tmp_path, monkeypatch, capsys):
     archive = alone(make_short_archive(), tmp_path / "alone")
 
     def interrupted(*args, **kwargs):
@@ -195,13 +195,13 @@ def test_the_interrupt_hint_is_the_command_to_run(make_short_archive, tmp_path, 
     assert f"`ilc-fmi simulate {archive} --out {tmp_path / 'out'} --resume` continues" in capsys.readouterr().err
 
 
-def test_rms_over_all_joints_is_in_the_summary(make_short_archive, tmp_path):  # noqa: F811
+def test_rms_over_all_joints_is_in_the_summary(make_short_archive, tmp_path):
     summary = simulate(make_short_archive(), out=tmp_path / "out", trials=1, echo=quiet)
     entry = summary["trials"][0]
     assert entry["rms_all_deg"] == pytest.approx(np.sqrt(np.mean(np.square(entry["rms_error_deg"]))), rel=1e-12)
 
 
-def test_compact_results_hold_the_same_numbers_in_half_the_space(make_short_archive, tmp_path):  # noqa: F811
+def test_compact_results_hold_the_same_numbers_in_half_the_space(make_short_archive, tmp_path):
     archive = make_short_archive()
     plain = simulate(archive, out=tmp_path / "csv", trials=2, echo=quiet)
     compact = simulate(archive, out=tmp_path / "npz", trials=2, echo=quiet, compact=True)

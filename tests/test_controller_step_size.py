@@ -14,7 +14,7 @@ import tempfile
 import numpy as np
 import pytest
 from fmpy.util import read_csv
-from scenario_builds import SHORT_SOURCE, full_build, make_short_archive, native_archives  # noqa: F401  (fixtures)
+from scenario_builds import SHORT_SOURCE
 
 from ilc_fmi.controller import resample
 from ilc_fmi.master import Master
@@ -45,7 +45,7 @@ def learned_errors(archive, step):
 
 
 @pytest.fixture(scope="module")
-def ideal(full_build, native_archives):  # noqa: F811
+def ideal(full_build, native_archives):
     """The `ideal` archive with each controller FMU."""
     return {"python": full_build["archive"]["ideal"], "native": native_archives["ideal"]}
 
@@ -78,7 +78,7 @@ class Quiet:
         return lambda fraction: None
 
 
-def test_scenario_step_size_runs_end_to_end(make_short_archive, controller_reference, tmp_path):  # noqa: F811
+def test_scenario_step_size_runs_end_to_end(make_short_archive, controller_reference, tmp_path):
     archive = make_short_archive(SHORT_SOURCE.replace("seed = 5", "seed = 5\nstep_size = 0.002"), name="coarse")
     summary = simulate(archive, out=tmp_path, trials=2, echo=lambda line: None, progress=Quiet())
     assert (summary["samples"], summary["step_size_s"]) == (151, 0.002)  # 0.3 s at 2 ms
@@ -91,6 +91,6 @@ def test_scenario_step_size_runs_end_to_end(make_short_archive, controller_refer
     assert rms[1] < 0.5 * rms[0]
 
 
-def test_scenario_step_size_out_of_range_is_refused(make_short_archive):  # noqa: F811
+def test_scenario_step_size_out_of_range_is_refused(make_short_archive):
     with pytest.raises(ScenarioError, match=r"\[trials\]: step_size = -0.001 must be a finite number >= 0"):
         make_short_archive(SHORT_SOURCE.replace("seed = 5", "seed = 5\nstep_size = -0.001"), name="negative")

@@ -18,7 +18,6 @@ import tempfile
 
 import numpy as np
 import pytest
-from scenario_builds import full_build, native_archives  # noqa: F401  (fixtures)
 from scipy.signal import lfilter
 
 from ilc_fmi import results
@@ -34,14 +33,14 @@ TRIALS = 100
 
 
 @pytest.mark.parametrize("name", ["ellipse", "ideal", "nominal", "payload", "noisy"])
-def test_every_shipped_scenario_meets_the_monotonic_convergence_condition(full_build, name):  # noqa: F811
+def test_every_shipped_scenario_meets_the_monotonic_convergence_condition(full_build, name):
     with tempfile.TemporaryDirectory() as work:
         scenario = load_scenario(full_build["archive"][name], work)
         rows = scenario_table(scenario, read_reference(scenario.root / REFERENCE))
     assert max(gain for gain, _ in rows) < 1.0, rows
 
 
-def test_the_condition_fails_for_eq_6_as_printed(full_build):  # noqa: F811
+def test_the_condition_fails_for_eq_6_as_printed(full_build):
     """The check can fail: the unshifted, unfiltered update of the paper on the `ideal` plant."""
     with tempfile.TemporaryDirectory() as work:
         scenario = load_scenario(full_build["archive"]["ideal"], work)
@@ -73,7 +72,7 @@ def run_trials(archive, out, trials=TRIALS, overrides=None):
 
 
 @pytest.mark.slow
-def test_hundred_trials_of_ideal_converge_monotonically(native_archives, tmp_path):  # noqa: F811
+def test_hundred_trials_of_ideal_converge_monotonically(native_archives, tmp_path):
     rms = run_trials(native_archives["ideal"], tmp_path)
     assert len(rms) == TRIALS and rms[-1] < 0.01 * rms[0]
     assert rise_above_running_minimum(rms) <= 0.10, rms.round(4).tolist()
@@ -81,7 +80,7 @@ def test_hundred_trials_of_ideal_converge_monotonically(native_archives, tmp_pat
 
 
 @pytest.mark.slow
-def test_hundred_trials_of_ellipse_converge_without_wind_up(native_archives, tmp_path):  # noqa: F811
+def test_hundred_trials_of_ellipse_converge_without_wind_up(native_archives, tmp_path):
     archive = native_archives["ellipse"]
     rms = run_trials(archive, tmp_path / "learned")
     assert len(rms) == TRIALS and rms[-1] < 0.1 * rms[0]

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scenario_builds import full_build, native_archives  # noqa: F401  (fixtures)
 
 from ilc_fmi.master import Master
 from ilc_fmi.scenario import load_scenario
@@ -15,7 +14,7 @@ pytest.importorskip("libcosimpy")
 
 
 @pytest.mark.parametrize("controller", ["python", "native"])
-def test_libcosim_runs_trial_0_of_the_ellipse_like_our_master(full_build, native_archives, tmp_path,  # noqa: F811
+def test_libcosim_runs_trial_0_of_the_ellipse_like_our_master(full_build, native_archives, tmp_path,
                                                                controller):
     """With either controller FMU. libcosim steps in whole nanoseconds (9.8/9664 s truncates to 1014072 ns),
     so our master runs on that same time grid here. With the same coupling (Jacobi, exchange after each

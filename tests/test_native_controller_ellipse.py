@@ -1,7 +1,6 @@
 """The native controller FMU runs the paper's experiment as the Python-backed one does, sample for sample."""
 
 import numpy as np
-from scenario_builds import full_build, native_archives  # noqa: F401  (fixtures)
 
 from ilc_fmi import results
 from ilc_fmi.simulate import simulate
@@ -10,7 +9,7 @@ Q_TOLERANCE = 1e-9  # rad
 TAU_TOLERANCE = 1e-7  # N.m
 
 
-def test_the_whole_ellipse_agrees_with_the_python_backed_controller(full_build, native_archives, tmp_path):  # noqa: F811
+def test_the_whole_ellipse_agrees_with_the_python_backed_controller(full_build, native_archives, tmp_path):
     """Every trial of `ellipse` (6, with their non-repetitive effects) and the floor: the plant's q and the
     controller's tau at every sample. The two compute the same operations in another order in places
     (CasADi's virtual machine against its generated C, scipy's filter against ours), so the numbers

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from fmpy import extract
 from fmpy.build import build_platform_binary
-from scenario_builds import full_build  # noqa: F401  (fixture)
 
 from ilc_fmi import regress
 from ilc_fmi.cli import main
@@ -20,7 +19,7 @@ PLANT_CASES = [c for c in CASES if c.stem.startswith("plant_")]
 
 
 @pytest.fixture(scope="session")
-def regression_artifacts(full_build):  # noqa: F811  (overrides the plugin's: reuse the session's build)
+def regression_artifacts(full_build):
     return regress.Artifacts(full_build["plant"].parent, plant=full_build["plant"],
                              controller=full_build["controller"], archives=full_build["archive"])
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 from PIL import Image
-from scenario_builds import make_short_archive  # noqa: F401  (fixture)
 
 from ilc_fmi import report, results
 from ilc_fmi.robot.kinematics import kinematics_functions
@@ -13,7 +12,7 @@ def quiet(*_):
     pass
 
 
-def test_every_plot_is_written_and_the_summary_holds_what_they_show(make_short_archive, tmp_path):  # noqa: F811
+def test_every_plot_is_written_and_the_summary_holds_what_they_show(make_short_archive, tmp_path):
     out = tmp_path / "out"
     summary = simulate(make_short_archive(), out=out, trials=3, echo=quiet)
     for name in report.PLOTS:

@@ -3,7 +3,7 @@
 import zipfile
 
 import pytest
-from scenario_builds import SHORT_SOURCE, make_short_archive, replace_text, rewrite_member  # noqa: F401
+from scenario_builds import SHORT_SOURCE, replace_text, rewrite_member
 
 from ilc_fmi import results
 from ilc_fmi.cli import main
@@ -48,7 +48,7 @@ EDITS = {
 
 
 @pytest.mark.parametrize("case", EDITS)
-def test_a_broken_archive_is_refused_with_one_line(case, make_short_archive, tmp_path, capsys):  # noqa: F811
+def test_a_broken_archive_is_refused_with_one_line(case, make_short_archive, tmp_path, capsys):
     member, edit, message = EDITS[case]
     broken = rewrite_member(make_short_archive(), member, edit, tmp_path / "broken.ssp")
     line = simulate_error(capsys, broken, tmp_path / "out")
@@ -79,7 +79,7 @@ def test_unsafe_or_incomplete_zip(tmp_path, capsys, name, message):
     assert not (tmp_path / "escape.txt").exists()
 
 
-def test_a_diverging_trial_stops_cleanly_and_keeps_earlier_trials(make_short_archive, tmp_path, capsys):  # noqa: F811
+def test_a_diverging_trial_stops_cleanly_and_keeps_earlier_trials(make_short_archive, tmp_path, capsys):
     # An absurd learning gain with the learned torque's bound lifted far above the rating: trial 1 feeds
     # 10^4 times the feedback forward and the arm runs away. (Within the rated torque it would not.)
     absurd = "gamma = 10000.0\ntau_max = [1e9, 1e9, 1e9, 1e9, 1e9, 1e9, 1e9]"
@@ -133,7 +133,7 @@ def test_a_bad_scenario_source_names_file_and_key(tmp_path, plant_fmu, controlle
     assert not (tmp_path / "bad.ssp").exists()
 
 
-def test_an_archive_that_unpacks_too_large_is_refused(make_short_archive, tmp_path, monkeypatch):  # noqa: F811
+def test_an_archive_that_unpacks_too_large_is_refused(make_short_archive, tmp_path, monkeypatch):
     from ilc_fmi import ssp
 
     monkeypatch.setattr(ssp, "MAX_UNPACKED_BYTES", 50_000)  # the plant FMU alone is larger

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scenario_builds import full_build  # noqa: F401  (fixture)
 
 from ilc_fmi.scenario import load_scenario
 from ilc_fmi.ssp import ScenarioError
@@ -162,7 +161,7 @@ def tree(folder):
 
 
 @pytest.mark.filterwarnings("ignore:Duplicate name")  # writing a doubled zip entry is one of the mutations
-def test_mutated_archives_are_loaded_or_refused_with_one_line(full_build, tmp_path):  # noqa: F811
+def test_mutated_archives_are_loaded_or_refused_with_one_line(full_build, tmp_path):
     scratch = tmp_path / "scratch"
     scratch.mkdir()
     outside = tmp_path / "outside_target"

@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 from fmpy.util import read_csv
-from scenario_builds import full_build, make_short_archive  # noqa: F401  (fixtures)
 
 from ilc_fmi import results
 from ilc_fmi.simulate import simulate
@@ -40,7 +39,7 @@ def run(archive, out, **kwargs):
     return summary, "\n".join(lines)
 
 
-def test_ellipse_starts_near_case_i_and_learns_towards_case_ii(full_build, tmp_path):  # noqa: F811
+def test_ellipse_starts_near_case_i_and_learns_towards_case_ii(full_build, tmp_path):
     summary, text = run(full_build["archive"]["ellipse"], tmp_path, trials=4)
     trials = summary["trials"]
     avg_1, max_1 = trials[0]["mean_abs_error_deg"], trials[0]["max_abs_error_deg"]
@@ -70,14 +69,14 @@ def test_ellipse_starts_near_case_i_and_learns_towards_case_ii(full_build, tmp_p
         assert (tmp_path / png).stat().st_size > 10_000
 
 
-def test_nominal_has_little_to_learn_and_learns_it(full_build, tmp_path):  # noqa: F811
+def test_nominal_has_little_to_learn_and_learns_it(full_build, tmp_path):
     summary, _ = run(full_build["archive"]["nominal"], tmp_path, trials=2)
     first, second = (max(t["max_abs_error_deg"]) for t in summary["trials"])
     assert first < 0.5  # a perfect model leaves only the sampled loop's own error
     assert second < first / 3
 
 
-def test_controller_sees_the_plant_at_the_same_communication_point(make_short_archive, controller_reference,  # noqa: F811
+def test_controller_sees_the_plant_at_the_same_communication_point(make_short_archive, controller_reference,
                                                                    tmp_path):
     """Row n: the controller's tau_fb is computed from the plant's q(t_n), qd(t_n) (the coupling order)."""
     from ilc_fmi.reference_file import read_reference
@@ -93,7 +92,7 @@ def test_controller_sees_the_plant_at_the_same_communication_point(make_short_ar
     assert np.abs(s["tau_fb"]).max() > 1.0  # the mismatch makes the feedback work
 
 
-def test_same_scenario_same_numbers_and_resume_equals_uninterrupted(make_short_archive, tmp_path):  # noqa: F811
+def test_same_scenario_same_numbers_and_resume_equals_uninterrupted(make_short_archive, tmp_path):
     archive = make_short_archive()
     run(archive, tmp_path / "a")
     run(archive, tmp_path / "b")
@@ -111,7 +110,7 @@ def test_same_scenario_same_numbers_and_resume_equals_uninterrupted(make_short_a
         assert a == (tmp_path / "c" / name).read_bytes(), name
 
 
-def test_stop_criterion_ends_the_run_early(make_short_archive, tmp_path):  # noqa: F811
+def test_stop_criterion_ends_the_run_early(make_short_archive, tmp_path):
     from scenario_builds import SHORT_SOURCE
 
     archive = make_short_archive(SHORT_SOURCE.replace("count = 3", "count = 3\nstop_max_error_deg = 90.0"))
@@ -120,7 +119,7 @@ def test_stop_criterion_ends_the_run_early(make_short_archive, tmp_path):  # noq
     assert "stop: every joint's max |e| is below 90.0 deg" in text
 
 
-def test_fmu_messages_after_a_master_is_gone_do_not_crash(make_short_archive, tmp_path):  # noqa: F811
+def test_fmu_messages_after_a_master_is_gone_do_not_crash(make_short_archive, tmp_path):
     """fmpy's native logger proxy keeps one callback per process; once our master is gone, an FMU
     instantiated with fmpy's default callbacks must still log (printed), not call freed memory."""
     import subprocess
@@ -153,7 +152,7 @@ except FMICallException:
     assert "tau[1] must be finite" in done.stdout and "refused" in done.stdout
 
 
-def test_disturbance_alone_runs_trials_like_the_floor_and_learns_nothing(make_short_archive, tmp_path):  # noqa: F811
+def test_disturbance_alone_runs_trials_like_the_floor_and_learns_nothing(make_short_archive, tmp_path):
     """Every trial with the plant's own model and gamma 0: trial 0 is the floor, and no trial learns."""
     from scenario_builds import SHORT_SOURCE
 

@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import pytest
-from scenario_builds import make_short_archive  # noqa: F401  (fixtures)
 
 from ilc_fmi import results
 from ilc_fmi.cli import main
@@ -28,7 +27,7 @@ class Quiet:
 
 
 @pytest.fixture(scope="module")
-def archive(make_short_archive, tmp_path_factory):  # noqa: F811
+def archive(make_short_archive, tmp_path_factory):
     """The short scenario's archive alone in a folder (no source beside it to rebuild from)."""
     folder = tmp_path_factory.mktemp("sweep_archive")
     return Path(shutil.copy(make_short_archive(), folder / "short.ssp"))

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scenario_builds import SHORT_SOURCE, make_short_archive, replace_text, rewrite_member  # noqa: F401
+from scenario_builds import SHORT_SOURCE, replace_text, rewrite_member
 
 from ilc_fmi import build, files, results
 from ilc_fmi.cli import main
@@ -53,7 +53,7 @@ def refused(archive, workdir):
 # --- 1. a component name is a name, never a path ---------------------------------------------------------------
 
 
-def test_a_component_named_like_a_path_is_refused_before_anything_is_unpacked_for_it(make_short_archive,  # noqa: F811
+def test_a_component_named_like_a_path_is_refused_before_anything_is_unpacked_for_it(make_short_archive,
                                                                                         tmp_path):
     evil = "../../../escaped"
     archive = rewrite_member(make_short_archive(), SSD, replace_text('"plant"', f'"{evil}"', count=-1),
@@ -65,7 +65,7 @@ def test_a_component_named_like_a_path_is_refused_before_anything_is_unpacked_fo
     assert [p for p in tree(tmp_path) if p not in before and not p.startswith("a")] == []
 
 
-def test_a_third_component_is_refused(make_short_archive, tmp_path):  # noqa: F811
+def test_a_third_component_is_refused(make_short_archive, tmp_path):
     third = ('<ssd:Component name="extra" type="application/x-fmu-sharedlibrary" source="resources/iiwa14.fmu">'
              '</ssd:Component>\n    </ssd:Elements>')
     archive = rewrite_member(make_short_archive(), SSD, replace_text("</ssd:Elements>", third), tmp_path / "x.ssp")
@@ -77,13 +77,13 @@ def test_a_third_component_is_refused(make_short_archive, tmp_path):  # noqa: F8
 # --- 2. and 3. the results folder belongs to the scenario file and to the run that wrote it ---------------------
 
 
-def test_a_system_named_like_a_path_is_refused(make_short_archive, tmp_path):  # noqa: F811
+def test_a_system_named_like_a_path_is_refused(make_short_archive, tmp_path):
     archive = rewrite_member(make_short_archive(), SSD, replace_text('name="short"', 'name="../../victim"', count=-1),
                              tmp_path / "x.ssp")
     assert "system name '../../victim' is not a name" in refused(archive, tmp_path / "work")
 
 
-def test_the_default_results_folder_is_named_after_the_archive_file(make_short_archive, tmp_path,  # noqa: F811
+def test_the_default_results_folder_is_named_after_the_archive_file(make_short_archive, tmp_path,
                                                                      monkeypatch):
     monkeypatch.chdir(tmp_path)
     original = make_short_archive()  # its system is named "short"
@@ -95,7 +95,7 @@ def test_the_default_results_folder_is_named_after_the_archive_file(make_short_a
     assert not (tmp_path / "results" / "short").exists()
 
 
-def test_a_run_deletes_only_what_a_run_wrote_and_keeps_the_users_files(make_short_archive, tmp_path):  # noqa: F811
+def test_a_run_deletes_only_what_a_run_wrote_and_keeps_the_users_files(make_short_archive, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     for name in ("notes.png", "my_data.csv", "README.txt"):
@@ -111,7 +111,7 @@ def test_a_run_deletes_only_what_a_run_wrote_and_keeps_the_users_files(make_shor
     assert "trial_000.csv" in manifest["files"] and "notes.png" not in manifest["files"]
 
 
-def test_a_file_with_a_results_name_that_no_run_wrote_makes_the_run_refuse_the_folder(make_short_archive,  # noqa: F811
+def test_a_file_with_a_results_name_that_no_run_wrote_makes_the_run_refuse_the_folder(make_short_archive,
                                                                                       tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
@@ -124,7 +124,7 @@ def test_a_file_with_a_results_name_that_no_run_wrote_makes_the_run_refuse_the_f
     assert (out / "summary.json").read_text() == '{"mine": true}'
 
 
-def test_a_second_run_into_a_folder_in_use_is_refused(make_short_archive, tmp_path):  # noqa: F811
+def test_a_second_run_into_a_folder_in_use_is_refused(make_short_archive, tmp_path):
     out = tmp_path / "out"
     with RunFolder(out):  # as a run in another process holds it
         with pytest.raises(ResultsError, match="another ilc-fmi run is writing here"):
@@ -152,7 +152,7 @@ with RunFolder({str(out)!r}):
         pass
 
 
-def test_the_default_folder_of_another_archive_with_the_same_name_is_not_taken_over(make_short_archive,  # noqa: F811
+def test_the_default_folder_of_another_archive_with_the_same_name_is_not_taken_over(make_short_archive,
                                                                                      tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "a").mkdir()
@@ -206,7 +206,7 @@ def test_build_packs_the_good_sources_and_names_each_bad_one(tmp_path, plant_fmu
 # --- 4. resume continues only the same scenario --------------------------------------------------------------------
 
 
-def test_resume_refuses_a_scenario_whose_content_changed_and_says_what(make_short_archive, tmp_path):  # noqa: F811
+def test_resume_refuses_a_scenario_whose_content_changed_and_says_what(make_short_archive, tmp_path):
     out = tmp_path / "out"
     simulate(make_short_archive(), out=out, trials=1, echo=quiet)
     other = make_short_archive(SHORT_SOURCE.replace("gamma = 1.0", "gamma = 0.01"))
@@ -219,7 +219,7 @@ def test_resume_refuses_a_scenario_whose_content_changed_and_says_what(make_shor
     assert [t["trial"] for t in summary["trials"]] == [0]  # nothing mixed in
 
 
-def test_resume_refuses_a_corrupt_summary_with_one_line(make_short_archive, tmp_path, capsys):  # noqa: F811
+def test_resume_refuses_a_corrupt_summary_with_one_line(make_short_archive, tmp_path, capsys):
     out = tmp_path / "out"
     archive = tmp_path / "alone.ssp"  # no source beside it, so the command runs it as it is
     archive.write_bytes(make_short_archive().read_bytes())
@@ -330,13 +330,13 @@ WIRING = {
 
 
 @pytest.mark.parametrize("case", WIRING)
-def test_bad_wiring_is_refused(case, make_short_archive, tmp_path):  # noqa: F811
+def test_bad_wiring_is_refused(case, make_short_archive, tmp_path):
     (old, new), message = WIRING[case]
     archive = rewrite_member(make_short_archive(), SSD, replace_text(old, new), tmp_path / "wired.ssp")
     assert message in refused(archive, tmp_path / "work")
 
 
-def test_a_duplicated_connection_is_refused(make_short_archive, tmp_path):  # noqa: F811
+def test_a_duplicated_connection_is_refused(make_short_archive, tmp_path):
     line = '<ssd:Connection startElement="plant" startConnector="q[1]" endElement="controller" endConnector="q[1]"/>'
     archive = rewrite_member(make_short_archive(), SSD, replace_text(line, line + line), tmp_path / "twice.ssp")
     assert "appears twice; an input takes exactly one connection" in refused(archive, tmp_path / "work")
@@ -346,7 +346,7 @@ def test_a_duplicated_connection_is_refused(make_short_archive, tmp_path):  # no
 
 
 @pytest.fixture
-def short_master(make_short_archive, tmp_path):  # noqa: F811
+def short_master(make_short_archive, tmp_path):
     scenario = load_scenario(make_short_archive(), tmp_path / "work")
     reference_path = scenario.root / REFERENCE
     with Master(scenario, read_reference(reference_path).time) as master:
@@ -382,7 +382,7 @@ def test_an_absurd_gain_cannot_write_an_absurd_memory(short_master, tmp_path):
     ('source="resources/iiwa14.fmu"', 'source="../iiwa14.fmu"', "'../iiwa14.fmu' is not a relative path"),
     ('source="resources/plant.ssv"', 'source="../../elsewhere.ssv"', "'../../elsewhere.ssv' is not a relative path"),
 ])
-def test_an_archive_path_leading_outside_is_refused(make_short_archive, tmp_path, old, new, message):  # noqa: F811
+def test_an_archive_path_leading_outside_is_refused(make_short_archive, tmp_path, old, new, message):
     (tmp_path / "iiwa14.fmu").write_bytes(b"")
     archive = rewrite_member(make_short_archive(), SSD, replace_text(old, new), tmp_path / "outside.ssp")
     assert message in refused(archive, tmp_path / "a" / "work")
@@ -398,7 +398,7 @@ def test_a_link_inside_the_archive_folder_that_leads_out_is_refused(tmp_path):
         member_path(root, "resources/x.ssv", "here")
 
 
-def test_the_fmus_in_an_archive_unpack_within_the_scenarios_byte_budget(make_short_archive, tmp_path,  # noqa: F811
+def test_the_fmus_in_an_archive_unpack_within_the_scenarios_byte_budget(make_short_archive, tmp_path,
                                                                         monkeypatch):
     from ilc_fmi import ssp
 
@@ -421,13 +421,13 @@ def test_the_fmus_in_an_archive_unpack_within_the_scenarios_byte_budget(make_sho
      '<?xml version=\'1.0\' encoding=\'UTF-8\'?>\n<!--' + "x" * 5000 + '-->\n<!DOCTYPE x SYSTEM "file:///etc/passwd">',
      "DTDs and entities are not allowed"),
 ])
-def test_bad_values_and_files_in_an_archive_are_one_line(make_short_archive, tmp_path, member, old, new,  # noqa: F811
+def test_bad_values_and_files_in_an_archive_are_one_line(make_short_archive, tmp_path, member, old, new,
                                                          message):
     archive = rewrite_member(make_short_archive(), member, replace_text(old, new), tmp_path / "bad.ssp")
     assert message in refused(archive, tmp_path / "work")
 
 
-def test_a_doctype_in_a_utf16_file_is_refused(make_short_archive, tmp_path):  # noqa: F811
+def test_a_doctype_in_a_utf16_file_is_refused(make_short_archive, tmp_path):
     def to_utf16_with_doctype(data):
         text = data.decode().replace("encoding='UTF-8'?>", 'encoding="UTF-16"?>\n<!DOCTYPE x [<!ENTITY e "b">]>', 1)
         return text.encode("utf-16")
@@ -436,7 +436,7 @@ def test_a_doctype_in_a_utf16_file_is_refused(make_short_archive, tmp_path):  # 
     assert "DTDs and entities are not allowed" in refused(archive, tmp_path / "work")
 
 
-def test_a_plant_whose_guid_does_not_match_its_binary_says_so(make_short_archive, tmp_path, capsys):  # noqa: F811
+def test_a_plant_whose_guid_does_not_match_its_binary_says_so(make_short_archive, tmp_path, capsys):
     def wrong_guid(fmu_bytes):
         src = tmp_path / "src.fmu"
         src.write_bytes(fmu_bytes)
