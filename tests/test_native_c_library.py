@@ -426,11 +426,9 @@ def test_read_regular_file_bounds(lib, tmp_path):
 # ---- reference CSV (reference_csv.c) ----
 
 @pytest.fixture(scope="session")
-def ellipse_reference_csv(tmp_path_factory):
+def ellipse_reference_csv(full_build):
     """The project's reference, as `ilc-fmi build` writes it."""
-    from ilc_fmi.build import build_reference
-
-    return build_reference(tmp_path_factory.mktemp("reference"), echo=lambda *_: None)
+    return full_build["reference"]
 
 
 def assert_same_reference(ours, theirs):
