@@ -46,22 +46,19 @@ def settled_start(q_target, hold_torque, Kp, p_plant, q_offset=None, tol=1e-12, 
     raise RuntimeError(f"the settled start did not converge (last step {np.abs(step).max():.3g} rad)")
 
 
+def parameter_value(unit, name):
+    """A loaded unit's parameter: the value the scenario sets, else the FMU's start value (as given)."""
+    return unit.parameters.get(name, unit.variables[name].start)
+
+
 def plant_parameter_vector(unit):
-    """The plant's physical parameter vector p from a scenario unit (bound values, else start values)."""
-    variables = unit.variables
-    return np.array([float(unit.parameters.get(p.name, variables[p.name].start)) for p in P.PARAMETERS])
+    """The plant's physical parameter vector p from a scenario unit."""
+    return np.array([float(parameter_value(unit, p.name)) for p in P.PARAMETERS])
 
 
 def nominal_parameter_vector(unit):
     """The controller's nominal parameter vector from a scenario unit."""
-    variables = unit.variables
-    return np.array([float(unit.parameters.get(f"nominal.{p.name}", variables[f"nominal.{p.name}"].start))
-                     for p in P.PARAMETERS])
-
-
-def parameter_value(unit, name):
-    """A loaded unit's parameter: the value the scenario sets, else the FMU's start value (as given)."""
-    return unit.parameters.get(name, unit.variables[name].start)
+    return np.array([float(parameter_value(unit, f"nominal.{p.name}")) for p in P.PARAMETERS])
 
 
 def joint_vector(unit, stem):

@@ -14,7 +14,7 @@ from . import report, results
 from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import read_memory
-from .initial_state import trial_start
+from .initial_state import parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
 from .reference_file import Reference, read_reference
@@ -277,7 +277,7 @@ def plant_model_as_nominal(scenario):
     for variable in plant.model_description.modelVariables:
         name = f"nominal.{variable.name}"
         if name in controller.variables:
-            nominal[name] = plant.parameters.get(variable.name, float(variable.start))
+            nominal[name] = float(parameter_value(plant, variable.name))
     return nominal
 
 
