@@ -1,4 +1,5 @@
-/* The interface between the FMI plumbing (fmi2Functions.c, fmi3Functions.c) and a model (model.c).
+/* The interface between the FMI plumbing (instance.c, under fmi2Functions.c and fmi3Functions.c) and a model
+ * (model.c).
  *
  * Nothing on this side knows about the FMI calling sequence, and the plumbing knows nothing of the model
  * but this interface. Each model provides config.h: the generated variables.h (MODEL_IDENTIFIER,

@@ -1,7 +1,7 @@
 """Build `ilc_controller_native.fmu`: the learning controller in C, an FMI 2.0 Co-Simulation FMU that needs
 nothing but itself on the host (no Python).
 
-Its sources are the FMI 2.0 plumbing and model interface shared with the plant (fmu_src/common), the
+Its sources are the FMI 2.0 plumbing, instance and model interface shared with the plant (fmu_src/common), the
 controller model (fmu_src/controller) and the files generated from its variable table (native_sources);
 binaries for linux64 and, with zig installed, win64 and darwin64 (universal). Cached by a digest of
 everything it is made from and reproducible: the same inputs give the same bytes, the GUID included.
@@ -24,15 +24,15 @@ EDITION = EDITIONS["2.0"]  # the FMI version, its plumbing, headers and platform
 HERE = Path(__file__).resolve().parent
 # fmu_src/ paths of the hand-written sources and headers, and the C files compiled.
 HAND_WRITTEN = (
-    "common/fmi2Functions.c", "common/model.h", "common/internal_names.h",
+    "common/fmi2Functions.c", "common/instance.c", "common/instance.h", "common/model.h", "common/internal_names.h",
     "controller/config.h", "controller/model.c", "controller/law.c", "controller/law.h",
     "controller/files.c", "controller/files.h", "controller/npy.c", "controller/npy.h",
     "controller/reference_csv.c", "controller/reference_csv.h", "controller/q_filter.c", "controller/q_filter.h",
     "controller/resample.c", "controller/resample.h",
     *(f"include/{name}" for name in EDITION.headers),
 )
-SOURCE_FILES = ("fmi2Functions.c", "model.c", "law.c", "files.c", "npy.c", "reference_csv.c", "q_filter.c",
-                "resample.c", "variables.c", f"{native_sources.RNEA_BASENAME}.c")
+SOURCE_FILES = ("fmi2Functions.c", "instance.c", "model.c", "law.c", "files.c", "npy.c", "reference_csv.c",
+                "q_filter.c", "resample.c", "variables.c", f"{native_sources.RNEA_BASENAME}.c")
 GENERATORS = ("native_build.py", "native_sources.py", "variables.py", "native_documentation.py",
               "documentation.py", "run_trials.py", "law.py")
 

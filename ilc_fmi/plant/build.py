@@ -21,9 +21,9 @@ from .variables import MODEL_IDENTIFIER
 PACKAGE_DIR = Path(__file__).resolve().parent
 ROBOT_DIR = PACKAGE_DIR.parent / "robot"
 FMU_SRC = locations.FMU_SRC
-# The model interface and the plant, shared by both editions (paths in fmu_src/).
-MODEL_FILES = ("common/model.h", "common/internal_names.h", "plant/config.h", "plant/model.c",
-               "plant/platform.c", "plant/platform.h")
+# The version-neutral instance, the model interface and the plant, shared by both editions (paths in fmu_src/).
+MODEL_FILES = ("common/instance.c", "common/instance.h", "common/model.h", "common/internal_names.h",
+               "plant/config.h", "plant/model.c", "plant/platform.c", "plant/platform.h")
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class Edition:
 
     @property
     def source_files(self) -> tuple[str, ...]:
-        return (Path(self.plumbing).name, "model.c", "platform.c", "variables.c", f"{BASENAME}.c")
+        return (Path(self.plumbing).name, "instance.c", "model.c", "platform.c", "variables.c", f"{BASENAME}.c")
 
 
 EDITIONS = {

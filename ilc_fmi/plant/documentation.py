@@ -298,8 +298,9 @@ Runtime on Windows, libSystem on macOS). {darwin_note}</p>
 <h2>Sources</h2>
 <p><code>sources/</code> builds the binary on any platform with a C99 or C++ compiler ({build_hint}). It holds</p>
 <ul>
-<li><code>{v}Functions.c</code> &mdash; the FMI {fmi_version} API: instances, calling sequence, argument checks,
-logging, FMU states;</li>
+<li><code>{v}Functions.c</code> &mdash; the FMI {fmi_version} API, mapped onto</li>
+<li><code>instance.c</code>, <code>instance.h</code> &mdash; an instance whatever the FMI version: the calling
+sequence, argument checks, logging, FMU states;</li>
 <li><code>model.h</code>, <code>internal_names.h</code>, <code>config.h</code> &mdash; the interface between that
 API and the model, and the model's data;</li>
 <li><code>model.c</code> &mdash; get/set by value reference, derivatives, the RK4 co-simulation step, the checks;</li>
