@@ -168,6 +168,31 @@ so the first interval has a torque; <code>fmi2Terminate</code> computes the last
 did.</li>"""
 
 
+def trial_loop(parameters, failure):
+    """"The trial loop, step by step" and the memory's format, the same for both controller FMUs but for when
+    parameters can be set and how a failed initialization ends (HTML fragments)."""
+    return f"""<h2>The trial loop, step by step</h2>
+<ol>
+<li>Instantiate the FMU (with logging on, so that its error messages reach you).</li>
+<li>Trial k = 0, 1, 2, &hellip;: <code>fmi2SetupExperiment</code>, <code>fmi2EnterInitializationMode</code>;
+set the parameters: <code>trial</code> = k; <code>memory_in</code> = the file trial k &minus; 1 wrote
+(ignored in trial 0, which learns from nothing); <code>memory_out</code> = the file for trial k + 1
+(empty: none is written); gains and options if not the defaults; the inputs q, qd from the arm at
+t = 0. {parameters}</li>
+<li><code>fmi2ExitInitializationMode</code>: the reference, tau_id and the memory are loaded
+{failure}, sample 0 is computed; pass <code>tau</code> to the arm.</li>
+<li>For n = 0 &hellip; N &minus; 2: <code>fmi2DoStep(n h, h)</code>, pass the outputs to the arm and the
+arm's q, qd at t_n+1 to the inputs.</li>
+<li><code>fmi2Terminate</code>: computes the last sample and writes <code>memory_out</code> (only when
+every sample was computed, atomically: a run stopped half-way leaves the previous memory intact).</li>
+<li><code>fmi2Reset</code> (every variable back to its start value) or a new instance, then the next trial.</li>
+</ol>
+<p>The learning memory is a NumPy <code>.npy</code> file, float64, shape (N, 7): row n is tau_ilc in
+N.m at sample n of the trial's grid, column i is joint i + 1 (<code>numpy.load</code> reads it).
+A memory from another step size has another N and is refused at the first step, with a message
+naming both grids: start again from trial 0 with the new step.</p>"""
+
+
 def index_html(model_description, model):
     """The page, from the FMU's modelDescription.xml (bytes) and its resources/model.json (dict)."""
     dt, duration = model["reference_dt"], model["reference_duration"]
@@ -196,28 +221,9 @@ pythonfmu 0.7.0 reports every Python exception as <code>fmi2Fatal</code>, and on
 (<code>canHandleVariableCommunicationStepSize="false"</code>) and does not save states.</li>
 </ul>
 
-<h2>The trial loop, step by step</h2>
-<ol>
-<li>Instantiate the FMU (with logging on, so that its error messages reach you).</li>
-<li>Trial k = 0, 1, 2, &hellip;: <code>fmi2SetupExperiment</code>, <code>fmi2EnterInitializationMode</code>;
-set the parameters: <code>trial</code> = k; <code>memory_in</code> = the file trial k &minus; 1 wrote
-(ignored in trial 0, which learns from nothing); <code>memory_out</code> = the file for trial k + 1
-(empty: none is written); gains and options if not the defaults; the inputs q, qd from the arm at
-t = 0. Parameters are read when initialisation mode ends.</li>
-<li><code>fmi2ExitInitializationMode</code>: the reference, tau_id and the memory are loaded
-(a wrong parameter or file ends the call, with fmi2Fatal as pythonfmu reports any Python error, and
-a one-line message naming it), sample 0 is computed;
-pass <code>tau</code> to the arm.</li>
-<li>For n = 0 &hellip; N &minus; 2: <code>fmi2DoStep(n h, h)</code>, pass the outputs to the arm and the
-arm's q, qd at t_n+1 to the inputs.</li>
-<li><code>fmi2Terminate</code>: computes the last sample and writes <code>memory_out</code> (only when
-every sample was computed, atomically: a run stopped half-way leaves the previous memory intact).</li>
-<li><code>fmi2Reset</code> (every variable back to its start value) or a new instance, then the next trial.</li>
-</ol>
-<p>The learning memory is a NumPy <code>.npy</code> file, float64, shape (N, 7): row n is tau_ilc in
-N.m at sample n of the trial's grid, column i is joint i + 1 (<code>numpy.load</code> reads it).
-A memory from another step size has another N and is refused at the first step, with a message
-naming both grids: start again from trial 0 with the new step.</p>
+{trial_loop("Parameters are read when initialization mode ends.",
+            "(a wrong parameter or file ends the call, with fmi2Fatal as pythonfmu reports any Python error, and "
+            "a one-line message naming it)")}
 
 <h2 id="host">What the host needs</h2>
 <ul>

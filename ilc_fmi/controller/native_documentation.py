@@ -13,6 +13,7 @@ from .documentation import (
     pre,
     reference_and_sampling,
     simulink_script,
+    trial_loop,
     variables_table,
 )
 from .native_sources import MODEL_IDENTIFIER
@@ -55,27 +56,8 @@ again.</li>
 (<code>canGetAndSetFMUstate="false"</code>: <code>fmi2GetFMUstate</code> returns <code>fmi2Error</code>).</li>
 </ul>
 
-<h2>The trial loop, step by step</h2>
-<ol>
-<li>Instantiate the FMU (with logging on, so that its error messages reach you).</li>
-<li>Trial k = 0, 1, 2, &hellip;: <code>fmi2SetupExperiment</code>, <code>fmi2EnterInitializationMode</code>;
-set the parameters: <code>trial</code> = k; <code>memory_in</code> = the file trial k &minus; 1 wrote
-(ignored in trial 0, which learns from nothing); <code>memory_out</code> = the file for trial k + 1
-(empty: none is written); gains and options if not the defaults; the inputs q, qd from the arm at
-t = 0. Parameters are read when initialization mode ends and cannot be set after it.</li>
-<li><code>fmi2ExitInitializationMode</code>: the reference, tau_id and the memory are loaded (a wrong
-parameter or file ends the call with <code>fmi2Error</code> and a one-line message naming it), sample 0
-is computed; pass <code>tau</code> to the arm.</li>
-<li>For n = 0 &hellip; N &minus; 2: <code>fmi2DoStep(n h, h)</code>, pass the outputs to the arm and the
-arm's q, qd at t_n+1 to the inputs.</li>
-<li><code>fmi2Terminate</code>: computes the last sample and writes <code>memory_out</code> (only when
-every sample was computed, atomically: a run stopped half-way leaves the previous memory intact).</li>
-<li><code>fmi2Reset</code> (every variable back to its start value) or a new instance, then the next trial.</li>
-</ol>
-<p>The learning memory is a NumPy <code>.npy</code> file, float64, shape (N, 7): row n is tau_ilc in
-N.m at sample n of the trial's grid, column i is joint i + 1 (<code>numpy.load</code> reads it).
-A memory from another step size has another N and is refused at the first step, with a message
-naming both grids: start again from trial 0 with the new step.</p>
+{trial_loop("Parameters are read when initialization mode ends and cannot be set after it.",
+            "(a wrong parameter or file ends the call with <code>fmi2Error</code> and a one-line message naming it)")}
 
 <h2 id="host">What the host needs</h2>
 <p>Nothing but the FMU: no Python, no other library (<code>needsExecutionTool="false"</code>). It holds</p>
