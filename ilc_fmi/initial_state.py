@@ -82,5 +82,9 @@ def trial_start(scenario, reference, memory_in):
     if scenario.trials.start != "settled":
         return None
     tau_ilc0 = np.load(memory_in)[0] if memory_in else np.zeros(N_JOINTS)
-    q0 = scenario_settled_start(scenario, reference, tau_ilc0)
+    return at_rest(scenario_settled_start(scenario, reference, tau_ilc0))
+
+
+def at_rest(q0):
+    """The plant's start at rest on q0 (rad), as FMU parameters."""
     return {**{f"q0[{i + 1}]": float(v) for i, v in enumerate(q0)}, **{f"qd0[{i + 1}]": 0.0 for i in range(N_JOINTS)}}

@@ -29,7 +29,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from .files import read_regular_file
-from .initial_state import scenario_settled_start
+from .initial_state import at_rest, scenario_settled_start
 from .reference_file import read_reference
 from .robot import parameters as P
 from .robot.data import N_JOINTS
@@ -162,8 +162,7 @@ def _settled_initial_state(plant_values, plant_md, controller_values, controller
 
     scenario = SimpleNamespace(units={"plant": unit(plant_values, plant_md),
                                       "controller": unit(controller_values, controller_md)})
-    q0 = scenario_settled_start(scenario, reference, np.zeros(N_JOINTS))
-    return {**{f"q0[{i + 1}]": float(v) for i, v in enumerate(q0)}, **{f"qd0[{i + 1}]": 0.0 for i in range(N_JOINTS)}}
+    return at_rest(scenario_settled_start(scenario, reference, np.zeros(N_JOINTS)))
 
 
 def _fits(type_, value):

@@ -14,7 +14,7 @@ from . import report, results
 from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import read_memory
-from .initial_state import parameter_value, trial_start
+from .initial_state import at_rest, parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
 from .reference_file import Reference, read_reference
@@ -295,8 +295,7 @@ def _run_floor(master, scenario, reference, reference_parameter, progress):
     parameters = dict(reference_parameter, memory_in="", memory_out="", **plant_model_as_nominal(scenario))
     start = None
     if scenario.trials.start == "settled":  # held by the plant's own inverse dynamics: at rest on q_d(0)
-        start = {**{f"q0[{i + 1}]": float(v) for i, v in enumerate(reference.q_d[0])},
-                 **{f"qd0[{i + 1}]": 0.0 for i in range(reference.q_d.shape[1])}}
+        start = at_rest(reference.q_d[0])
     record = master.run_trial(0, parameters, progress.trial("floor"), start)
     return results.signals_of(record, reference)
 
