@@ -43,7 +43,7 @@ def learning_gain_table(archives):
 
 def rms_per_trial(summary):
     """RMS error over all joints per trial, degrees."""
-    return np.array([np.sqrt(np.mean(np.square(t["rms_error_deg"]))) for t in summary["trials"]])
+    return np.array([t["rms_all_deg"] for t in summary["trials"]])
 
 
 def curves(summary, out):

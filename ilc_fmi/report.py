@@ -36,9 +36,8 @@ def convergence_table(summary):
     if summary.get("floor"):
         rows.append(("floor", summary["floor"]))
     for label, entry in rows:
-        rms_all = float(np.sqrt(np.mean(np.square(entry["rms_error_deg"]))))
         lines.append(f"{label:>5} " + "".join(number(v, 9) for v in entry["max_abs_error_deg"])
-                     + number(rms_all, 10, 4))
+                     + number(entry["rms_all_deg"], 10, 4))
     if summary.get("floor"):
         lines.append("floor: trial 0 with the plant's own inverse dynamics as feedforward (no learning)")
     return "\n".join(lines)

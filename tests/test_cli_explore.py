@@ -174,7 +174,7 @@ def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):
 def test_small_numbers_are_shown_in_scientific_notation():
     assert number(0.00042, 9) == "  4.2e-04" and number(1.5, 9) == "    1.500" and number(0.0) == "0.000"
     table = convergence_table({"trials": [{"trial": 0, "max_abs_error_deg": [1e-5] * 7,
-                                           "rms_error_deg": [2e-6] * 7}]})
+                                           "rms_error_deg": [2e-6] * 7, "rms_all_deg": 2e-6}]})
     assert "1.0e-05" in table and "2.00e-06" in table and "0.000 " not in table
 
 

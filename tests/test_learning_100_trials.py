@@ -50,7 +50,7 @@ def test_the_condition_fails_for_eq_6_as_printed(full_build):
 
 
 def rms_per_trial(summary):
-    return np.array([np.sqrt(np.mean(np.square(t["rms_error_deg"]))) for t in summary["trials"]])
+    return np.array([t["rms_all_deg"] for t in summary["trials"]])
 
 
 def rise_above_running_minimum(values):

@@ -52,7 +52,7 @@ def test_ellipse_starts_near_case_i_and_learns_towards_case_ii(full_build, tmp_p
     # differs from trial to trial.
     assert 1.09 / 3 < max_2[1] <= 1.09 and 1.53 / 3 < max_2[3] <= 1.53
     assert min(avg_2) > 0.02
-    rms = [np.sqrt(np.mean(np.square(t["rms_error_deg"]))) for t in trials]
+    rms = [t["rms_all_deg"] for t in trials]
     assert all(b < a for a, b in zip(rms, rms[1:]))
     assert "Table III" in text and "Case II" in text and "floor" in text
 
