@@ -1,8 +1,10 @@
 """One C build for every FMU and platform: C sources to a shared library, warning-free and reproducible.
 
-Linux x86-64 is built with the machine's C compiler (`CC`, default `cc`); Windows and macOS are cross-
-compiled with zig (`python -m ziglang cc`, the optional `ziglang` package). Each library is cached by the
-digest of everything it is made from, so an FMU rebuilds only the platforms whose inputs changed.
+Every platform is compiled with zig (`python -m ziglang cc`, the optional `ziglang` package) for the oldest
+system the binaries support: glibc 2.17 on Linux (the manylinux2014 floor), macOS 11 (the first arm64
+macOS), Windows 10 with the UCRT. Without zig, Linux x86-64 is built with the machine's C compiler (`CC`,
+default `cc`), which links against the machine's glibc. Each library is cached by the digest of everything
+it is made from, so an FMU rebuilds only the platforms whose inputs changed.
 
     library(target, sources_dir, sources, cache_dir) -> bytes of the shared library
 """
@@ -10,6 +12,7 @@ digest of everything it is made from, so an FMU rebuilds only the platforms whos
 import hashlib
 import importlib.util
 import os
+import platform
 import shutil
 import struct
 import subprocess
@@ -21,8 +24,10 @@ from functools import cache
 from pathlib import Path
 
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
-# -ffp-contract=off: no fused multiply-add, so that every platform rounds the same operations the same way.
-CFLAGS = ("-std=c99", "-O2", "-fvisibility=hidden", "-ffp-contract=off", *WARNINGS)
+# So that every compiler and platform rounds the same operations the same way: -ffp-contract=off, no fused
+# multiply-add; -fno-builtin, a libm call stays a call (clang evaluates pow(s, 2.0) as s * s, which differs
+# from libm's pow, and numpy's, in the last bit).
+CFLAGS = ("-std=c99", "-O2", "-fvisibility=hidden", "-ffp-contract=off", "-fno-builtin", *WARNINGS)
 
 
 class ToolchainError(RuntimeError):
@@ -34,19 +39,24 @@ class Target:
     """One operating system and architecture."""
 
     name: str  # e.g. "windows-x86_64"
-    zig: str | None  # zig's -target, None for the machine's own compiler
+    zig: str  # zig's -target, with the oldest OS version the binary supports
+    host_fallback: bool  # without zig, the machine's own compiler builds it (on that very platform)
     suffix: str  # .so, .dll, .dylib
     cflags: tuple[str, ...]
     ldflags: tuple[str, ...]
 
 
+GLIBC_FLOOR = "2.17"
+MACOS_FLOOR = "11.0"
 TARGETS = {
     t.name: t
     for t in (
-        Target("linux-x86_64", None, ".so", ("-fPIC",), ("-shared", "-Wl,--no-undefined", "-lm")),
-        Target("windows-x86_64", "x86_64-windows-gnu", ".dll", (), ("-shared", "-s")),
-        Target("macos-x86_64", "x86_64-macos", ".dylib", ("-fPIC",), ("-shared", "-s", "-lm")),
-        Target("macos-aarch64", "aarch64-macos", ".dylib", ("-fPIC",), ("-shared", "-s", "-lm")),
+        Target("linux-x86_64", f"x86_64-linux-gnu.{GLIBC_FLOOR}", True, ".so", ("-fPIC",),
+               ("-shared", "-s", "-Wl,--no-undefined", "-lm")),
+        Target("windows-x86_64", "x86_64-windows-gnu", False, ".dll", (), ("-shared", "-s")),
+        Target("macos-x86_64", f"x86_64-macos.{MACOS_FLOOR}", False, ".dylib", ("-fPIC",), ("-shared", "-s", "-lm")),
+        Target("macos-aarch64", f"aarch64-macos.{MACOS_FLOOR}", False, ".dylib", ("-fPIC",),
+               ("-shared", "-s", "-lm")),
     )
 }
 NATIVE = "linux-x86_64"
@@ -56,8 +66,17 @@ def zig_available() -> bool:
     return importlib.util.find_spec("ziglang") is not None
 
 
+def _on_native_machine() -> bool:
+    return sys.platform == "linux" and os.uname().machine == "x86_64"
+
+
+def uses_host_compiler(target_name: str) -> bool:
+    """Whether the target is built with the machine's own compiler (zig is missing), not for its OS floor."""
+    return not zig_available() and TARGETS[target_name].host_fallback
+
+
 def _compiler(target: Target) -> list[str]:
-    if target.zig is None:
+    if uses_host_compiler(target.name):
         return [os.environ.get("CC", "cc")]
     if not zig_available():
         raise ToolchainError(f"building for {target.name} needs zig: pip install ziglang")
@@ -66,16 +85,26 @@ def _compiler(target: Target) -> list[str]:
 
 def available(target_name: str) -> bool:
     """Whether this machine can build for the target."""
-    target = TARGETS[target_name]
-    if target.zig is None:
-        return sys.platform == "linux" and os.uname().machine == "x86_64"
-    return zig_available()
+    return zig_available() or (TARGETS[target_name].host_fallback and _on_native_machine())
+
+
+def minimum_os(target_name: str) -> str:
+    """The oldest system a library built here for the target loads on, in words."""
+    if uses_host_compiler(target_name):
+        glibc = platform.libc_ver()[1] or "unknown"
+        return (f"built without zig against this machine's glibc {glibc}: it may need a glibc as new "
+                "(the build names the versions it needs)")
+    return {"linux": f"glibc {GLIBC_FLOOR} or newer (RHEL/CentOS 7, Ubuntu 14.04, Debian 8 and later)",
+            "windows": "Windows 10 or newer (the Universal C Runtime; Windows 7 and 8.1 with its update KB2999226)",
+            "macos": f"macOS {MACOS_FLOOR} (Big Sur) or newer"}[target_name.split("-")[0]]
+
+
+def compiler_identity(target_name: str) -> str:
+    return _identity(tuple(_compiler(TARGETS[target_name]) + ["--version"]))
 
 
 @cache
-def compiler_identity(target_name: str) -> str:
-    target = TARGETS[target_name]
-    command = _compiler(target) + ["--version"]
+def _identity(command: tuple[str, ...]) -> str:
     try:
         with tempfile.TemporaryDirectory() as scratch:  # `zig cc -target x86_64-windows-gnu --version` writes a.o
             result = subprocess.run(command, capture_output=True, text=True, check=True, cwd=scratch)

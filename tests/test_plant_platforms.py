@@ -1,6 +1,7 @@
 """The plant FMU's binaries for every platform: the win64 DLL run under Wine, the darwin64 binaries checked for
 format and exports, cross builds reproducible, and a build without zig that says what it left out."""
 
+import re
 import shutil
 import subprocess
 import zipfile
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
-from ilc_fmi import toolchain
+from ilc_fmi import binary_floor, toolchain
 from ilc_fmi.plant import build_plant_fmu
 
 FMI2_FUNCTIONS = 44
@@ -112,8 +113,22 @@ def test_cross_builds_are_reproducible(plant_fmu, tmp_path):
 def test_without_zig_the_build_makes_linux64_and_says_what_it_left_out(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(toolchain, "zig_available", lambda: False)
     fmu = build_plant_fmu(tmp_path, cache_dir=tmp_path / "cache")
-    assert "leaving out win64, darwin64" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "leaving out win64, darwin64" in out
     with zipfile.ZipFile(fmu) as archive:
         assert [n for n in archive.namelist() if n.startswith("binaries/")] == ["binaries/linux64/iiwa14.so"]
         documentation = archive.read("documentation/index.html").decode()
+        library = archive.read("binaries/linux64/iiwa14.so")
     assert documentation.count("not in this FMU: it was built without zig") == 2
+    assert "built without zig against this machine" in documentation
+    # the machine's compiler links against the machine's glibc; the build says which glibc the binary needs
+    floor = ".".join(map(str, binary_floor.glibc_floor(library)))
+    assert (f"warning: linux64 built with the machine's C compiler needs glibc {floor} or newer (with zig, pip "
+            "install ziglang: glibc 2.17)") in out
+    objdump = shutil.which("objdump")
+    if objdump:
+        (tmp_path / "plant.so").write_bytes(library)
+        listing = subprocess.run([objdump, "-T", str(tmp_path / "plant.so")], capture_output=True, text=True,
+                                 check=True).stdout
+        newest = max(tuple(map(int, v.split("."))) for v in re.findall(r"\(GLIBC_([\d.]+)\)", listing))
+        assert floor == ".".join(map(str, newest))

@@ -206,12 +206,22 @@ static int store_row(Table *table, const double *row)
     return 0;
 }
 
+/* The first '\n' in [at, end), or NULL. Not memchr: with _GNU_SOURCE, newer glibc headers make it a C11
+   _Generic macro, which -std=c99 -Wpedantic refuses. */
+static const char *line_end_of(const char *at, const char *end)
+{
+    for (; at < end; at++) {
+        if (*at == '\n') return at;
+    }
+    return NULL;
+}
+
 /* numpy.loadtxt(f, delimiter=",", ndmin=2) on the lines in [at, end). 0, or -1 with loadtxt's reason. */
 static int parse_rows(const char *at, const char *end, NumberLocale locale, Table *table, char *reason,
                       size_t reason_size)
 {
     while (at < end) {
-        const char *line_end = memchr(at, '\n', (size_t)(end - at)), *content_end, *field, *p;
+        const char *line_end = line_end_of(at, end), *content_end, *field, *p;
         double row[REFERENCE_COLUMNS];
         size_t fields = 0;
         if (line_end == NULL)
@@ -372,7 +382,7 @@ int reference_read_bytes(const char *path, Reference *ref, char **bytes, size_t 
         return -1;
     }
     end = data + size;
-    line_end = memchr(data, '\n', size);
+    line_end = line_end_of(data, end);
     if (line_end == NULL)
         line_end = end;
     first = data;

@@ -2,6 +2,9 @@
 for a user who may never see this repository. The law, the variable table, the fmpy example and the
 Simulink and Modelica sketches are those of the Python-backed FMU's page (`documentation`), for this FMU."""
 
+from html import escape
+
+from .. import toolchain
 from .documentation import (
     LAW_SECTION,
     RUN_TRIALS,
@@ -19,10 +22,14 @@ from .documentation import (
 from .native_sources import MODEL_IDENTIFIER
 
 FMU_NAME = f"{MODEL_IDENTIFIER}.fmu"
-PLATFORMS = {  # binaries/<platform> -> what it is, how it was tested
-    "linux64": ("Linux x86-64", f"{TESTED} in fmpy, fmusim and a C host"),
-    "win64": ("Windows x86-64", f"{TESTED} under Wine with a C host, against the Linux binary"),
-    "darwin64": ("macOS, one universal binary for x86-64 and arm64", f"{UNTESTED} (nothing here runs it)"),
+PLATFORMS = {  # binaries/<platform> -> what it is, its toolchain target, how it was tested
+    "linux64": ("Linux x86-64", "linux-x86_64", f"{TESTED} in fmpy, fmusim and a C host on Debian 12 (glibc 2.36); "
+                "the glibc symbol versions it needs inspected, not run on an older glibc"),
+    "win64": ("Windows x86-64", "windows-x86_64", f"{TESTED} under Wine with a C host, against the Linux binary; "
+              "not run on a real Windows"),
+    "darwin64": ("macOS, one universal binary for x86-64 and arm64", "macos-x86_64",
+                 f"{UNTESTED} (nothing here runs it; its format, exports and the minimum macOS of both slices "
+                 "inspected)"),
 }
 
 
@@ -30,7 +37,8 @@ def index_html(model_description, dt, duration, platforms):
     """The page, from the FMU's modelDescription.xml (bytes), its reference's period and length and the
     platforms it has binaries for."""
     tested, untested = TESTED, UNTESTED
-    binaries = "".join(f"<li><code>binaries/{p}</code>: {PLATFORMS[p][0]} &mdash; {PLATFORMS[p][1]}</li>"
+    binaries = "".join(f"<li><code>binaries/{p}</code>: {PLATFORMS[p][0]}, runs on "
+                       f"{escape(toolchain.minimum_os(PLATFORMS[p][1]))} &mdash; {PLATFORMS[p][2]}</li>"
                        for p in platforms)
     body = f"""{heading(MODEL_IDENTIFIER)} compiled from C: the host needs nothing but this FMU. It has the
 variables, the behaviour and the messages of the Python-backed <code>ilc_controller.fmu</code> of the same

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import casadi
 
-from .. import build_cache, locations, toolchain
+from .. import binary_floor, build_cache, locations, toolchain
 from ..zip_archive import write_zip
 from .c_variables import variables_c, variables_h
 from .codegen import BASENAME, generate_dynamics_code
@@ -146,6 +146,10 @@ def compile_binaries(edition: Edition, files: dict[str, bytes], platforms, cache
                     slices.append(toolchain.library(target, sources_dir, sources, cache_dir, name))
                 except toolchain.ToolchainError as error:
                     raise PlantBuildError(str(error)) from error
+                if toolchain.uses_host_compiler(target):
+                    floor = ".".join(map(str, binary_floor.glibc_floor(slices[-1])))
+                    progress(f"warning: {platform} built with the machine's C compiler needs glibc {floor} or newer "
+                             f"(with zig, pip install ziglang: glibc {toolchain.GLIBC_FLOOR})")
             suffix = toolchain.TARGETS[edition.platforms[platform][0]].suffix
             data = slices[0] if len(slices) == 1 else toolchain.universal_binary(slices)
             binaries[f"binaries/{platform}/{name}{suffix}"] = data

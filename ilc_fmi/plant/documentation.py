@@ -14,13 +14,16 @@ from .variables import (
     model_variables,
 )
 
-# binaries/<folder> -> (toolchain targets, how it is tested); None: untested
+# binaries/<folder> -> (toolchain targets, how it is tested)
 _WINE = ("tested: run under Wine 8 (Debian's wine64) by a small cross-compiled Windows host program: a 2 s "
-         "co-simulation under a torque profile gives q equal to the Linux binary's within 1e-12 rad")
-_LINUX = ("tested by the project's test suite: fmpy (CS and ME), the Reference-FMUs fmusim (CS and ME), {checker}"
-          "a rebuild from sources/ with fmpy")
-_MAC = ("untested: nothing here runs macOS; the test suite checks that the binary is a Mach-O dynamic library "
-        "of its architecture(s) that exports exactly the FMI functions and links only libSystem")
+         "co-simulation under a torque profile gives q equal to the Linux binary's within 1e-12 rad; inspected: "
+         "it imports only kernel32 and the Universal C Runtime; not run on a real Windows")
+_LINUX = ("tested by the project's test suite on Debian 12 (glibc 2.36): fmpy (CS and ME), the Reference-FMUs "
+          "fmusim (CS and ME), {checker}a rebuild from sources/ with fmpy; inspected: the glibc symbol versions it "
+          "needs; not run on an older glibc")
+_MAC = ("untested: nothing here runs macOS; inspected: the test suite checks that the binary is a Mach-O dynamic "
+        "library of its architecture(s), with the minimum macOS of every slice, that exports exactly the FMI "
+        "functions and links only libSystem")
 PLATFORMS = {
     "2.0": {
         "linux64": (("linux-x86_64",), _LINUX.format(checker="the FMU Compliance Checker (CS and ME), libcosim, ")
@@ -84,17 +87,19 @@ def _platform_rows(fmi_version: str, platforms) -> str:
     rows = []
     for folder, (targets, tested) in PLATFORMS[fmi_version].items():
         if folder not in platforms:
-            rows.append(f"<tr><td><code>{folder}</code></td><td colspan=\"2\">not in this FMU: it was built without "
+            rows.append(f"<tr><td><code>{folder}</code></td><td colspan=\"3\">not in this FMU: it was built without "
                         "zig (<code>pip install ziglang</code> and rebuild, or build it from <code>sources/</code>)"
                         "</td></tr>")
             continue
         how = []
         for target in targets:
             spec = toolchain.TARGETS[target]
-            compiler = "the machine's C compiler" if spec.zig is None else f"<code>zig cc -target {spec.zig}</code>"
+            compiler = ("the machine's C compiler" if toolchain.uses_host_compiler(target)
+                        else f"<code>zig cc -target {spec.zig}</code>")
             how.append(f"{target}: {compiler} ({escape(toolchain.compiler_identity(target))})")
         built = "; ".join(how) + (", joined into one universal binary" if len(targets) > 1 else "")
-        rows.append(f"<tr><td><code>{folder}</code></td><td>{built}</td><td>{tested or 'untested'}</td></tr>")
+        minimum = escape(toolchain.minimum_os(targets[0]))
+        rows.append(f"<tr><td><code>{folder}</code></td><td>{minimum}</td><td>{built}</td><td>{tested}</td></tr>")
     return "\n".join(rows)
 
 
@@ -286,7 +291,7 @@ returns <code>{v}Discard</code>: the step is not taken, the values stay those of
 
 <h2>Platforms</h2>
 <table>
-<tr><th>binaries/</th><th>built with</th><th>tested</th></tr>
+<tr><th>binaries/</th><th>runs on</th><th>built with</th><th>tested</th></tr>
 {_platform_rows(fmi_version, platforms)}
 </table>
 <p>Every binary needs nothing but the operating system's C runtime (glibc and libm on Linux, the Universal C
