@@ -5,7 +5,7 @@
  * same doubles as numpy. Fields are checked against the grammar numpy accepts first (no hex floats, no
  * "nan(...)"), and numpy's messages are repeated where it would refuse the file.
  */
-#if defined(__linux__) || defined(__CYGWIN__)
+#if (defined(__linux__) || defined(__CYGWIN__)) && !defined(_GNU_SOURCE) /* g++ defines it itself */
 #define _GNU_SOURCE /* glibc declares newlocale and strtod_l only then */
 #endif
 
