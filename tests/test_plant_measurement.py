@@ -5,6 +5,7 @@ friction. Each is off by default and then leaves the plant bit for bit the nomin
 from ctypes import POINTER, c_double
 
 import numpy as np
+from fmpy import simulate_fmu
 
 from ilc_fmi.robot import parameters as P
 from ilc_fmi.robot.data import load_robot
@@ -72,6 +73,33 @@ def test_encoder_quantises_q_and_velocity_is_the_difference_of_what_it_reports(p
     np.testing.assert_allclose(qd[1:], np.diff(q, axis=0) / STEP, rtol=1e-12, atol=1e-9)
     q_only, qd_exact = cs_run(plant_instance, {"encoder_resolution": resolution}, torques)
     np.testing.assert_array_equal(qd_exact, exact_qd)  # velocity_from_position off: the true velocity
+
+
+def test_in_model_exchange_q_is_the_state_whatever_the_encoder(plant_unzipped, plant_instance):
+    """Quantisation is a sampled sensor's, so Co-Simulation's only: an ME importer reads back exactly the state
+    it integrates, and fmpy's CVode integrates the same arm with or without an encoder."""
+    start = {f"q0[{i}]": 0.34906585 + 0.01 * i for i in JOINTS}
+    start["encoder_resolution"] = 0.05
+    me = plant_instance("me", start)
+    states = np.zeros(14)
+    me.getContinuousStates(states.ctypes.data_as(POINTER(c_double)), 14)
+    q = np.array(me.getReal([me.vr[n] for n in Q]))
+    close(me)
+    np.testing.assert_array_equal(q, states[:7])
+    np.testing.assert_array_equal(q, [start[f"q0[{i}]"] for i in JOINTS])
+    cs = plant_instance("cs", start)  # the measured reading, before any step
+    reading = np.array(cs.getReal([cs.vr[n] for n in Q]))
+    close(cs)
+    np.testing.assert_allclose(reading, np.round(q / 0.05) * 0.05, rtol=0, atol=1e-15)
+    assert np.abs(reading - q).max() > 1e-3
+
+    def simulate_me(values):
+        result = simulate_fmu(str(plant_unzipped), fmi_type="ModelExchange", stop_time=0.2, output_interval=0.01,
+                              start_values=dict(start, **values, **{f"tau[{i}]": t for i, t in zip(JOINTS, TAU)}),
+                              output=Q)
+        return np.array([result[n] for n in Q]).T
+
+    np.testing.assert_array_equal(simulate_me({}), simulate_me({"encoder_resolution": 0.0}))
 
 
 def test_joint_zero_offset_moves_the_dynamics_not_the_reading(plant_instance):

@@ -108,7 +108,7 @@ Instance *instance_new(Interface type, const char *name, const char *resource_lo
     s->log_error = 1;
     s->log_info = logging_on != 0;
     s->mode = MODE_INSTANTIATED;
-    if (model_instantiate(&s->m, resource_location, msg) != MODEL_OK) {
+    if (model_instantiate(&s->m, resource_location, type == CO_SIMULATION, msg) != MODEL_OK) {
         model_free(&s->m);
         free(s->name);
         free(s);

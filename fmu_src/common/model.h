@@ -103,8 +103,9 @@ extern const StringVariable STRING_VARIABLES[N_STRING_VR]; /* by value reference
 size_t model_value_count(unsigned int vr);
 
 /* Once per instance, on zeroed model data, before model_set_start_values. resource_location is the
-   host's fmuResourceLocation (a URI, possibly NULL). */
-ModelStatus model_instantiate(ModelData *m, const char *resource_location, char *msg);
+   host's fmuResourceLocation (a URI, possibly NULL); co_simulation is 1 for a Co-Simulation instance, 0 for
+   Model Exchange. */
+ModelStatus model_instantiate(ModelData *m, const char *resource_location, int co_simulation, char *msg);
 
 /* Every variable to its start value, anything computed released (at instantiation and reset). */
 void model_set_start_values(ModelData *m);

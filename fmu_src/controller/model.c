@@ -128,8 +128,9 @@ static char *folder_of_uri(const char *uri) {
     return folder;
 }
 
-ModelStatus model_instantiate(ModelData *m, const char *resource_location, char *msg) {
+ModelStatus model_instantiate(ModelData *m, const char *resource_location, int co_simulation, char *msg) {
     (void)msg; /* without resources only the bundled reference is missing, which initialization reports */
+    (void)co_simulation; /* Co-Simulation only (no MODEL_EXCHANGE_SUPPORTED) */
     m->resources = folder_of_uri(resource_location);
     return MODEL_OK;
 }

@@ -32,6 +32,7 @@ typedef struct {
     int use_applied;                            /* 1 while do_step applies tau_applied */
     double q_reported[N_JOINTS], qd_reported[N_JOINTS];
     int have_reported;                          /* 1 once a step has reported (q, qd) */
+    int sampled; /* 1 in Co-Simulation: the measurement effects act at communication points */
 } ModelData;
 
 #endif

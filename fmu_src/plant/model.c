@@ -88,18 +88,20 @@ static const BooleanVariable *boolean_variable(unsigned int vr) {
 
 static void apply_initial_state(ModelData *m);
 
-ModelStatus model_instantiate(ModelData *m, const char *resource_location, char *msg) {
-    (void)m; /* the plant needs no resources */
-    (void)resource_location;
+ModelStatus model_instantiate(ModelData *m, const char *resource_location, int co_simulation, char *msg) {
+    (void)resource_location; /* the plant needs no resources */
     (void)msg;
+    m->sampled = co_simulation;
     return MODEL_OK;
 }
 
 void model_free(ModelData *m) { (void)m; /* owns no memory */ }
 
 void model_set_start_values(ModelData *m) {
+    const int sampled = m->sampled; /* fixed by the instance's interface */
     unsigned int vr;
     memset(m, 0, sizeof(*m));
+    m->sampled = sampled;
     for (vr = 0; vr < N_REAL_VR; vr++) {
         double *ref = real_ref(m, vr);
         if (ref && REAL_VARIABLES[vr].has_start) *ref = REAL_VARIABLES[vr].start;
@@ -123,9 +125,11 @@ static void apply_initial_state(ModelData *m) {
     m->have_reported = 0;
 }
 
-/* The joint angle as the encoder reports it: rounded to the encoder's resolution. */
+/* The joint angle as the encoder reports it: rounded to the encoder's resolution. A sampled sensor reports at
+   communication points, so only Co-Simulation quantises: in Model Exchange q is the state the host integrates. */
 static double quantised(const ModelData *m, double q) {
-    return m->encoder_resolution > 0.0 ? m->encoder_resolution * floor(q / m->encoder_resolution + 0.5) : q;
+    return m->sampled && m->encoder_resolution > 0.0 ? m->encoder_resolution * floor(q / m->encoder_resolution + 0.5)
+                                                     : q;
 }
 
 /* Link i's inertia about its centre of mass, row by row. */

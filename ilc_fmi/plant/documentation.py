@@ -258,8 +258,12 @@ were). <code>friction_variation</code> scales each joint's damping and Coulomb f
 
 <h2>Measurement and communication</h2>
 <p>What the plant reports can be what a controller of the real arm sees: <code>encoder_resolution</code>
-rounds the reported <code>q</code> to the encoder's grid; <code>velocity_from_position</code> (Co-Simulation)
-reports <code>qd</code> as the backward difference of the reported <code>q</code> over the last step;
+(Co-Simulation) rounds the reported <code>q</code> to the encoder's grid; <code>velocity_from_position</code>
+(Co-Simulation) reports <code>qd</code> as the backward difference of the reported <code>q</code> over the last
+step. Both are effects of a sensor sampled at the communication points, so they belong to Co-Simulation only:
+in Model Exchange <code>q</code> and <code>qd</code> are the continuous states the host integrates, never a
+rounded reading of them (an integrator that reads back another value than the state it set goes wrong), and
+the host samples and quantises them itself where it wants a measurement;
 <code>q_offset[i]</code> is a joint-zero offset (the arm moves as if at q + q_offset while the joint reports
 q). In Co-Simulation, <code>input_delay</code> delays the torque command by whole communication steps and
 <code>input_jitter</code> by up to that many more, drawn per step from (seed, trial, step); a command never

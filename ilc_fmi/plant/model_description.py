@@ -41,17 +41,20 @@ def _structure(variables: tuple[Variable, ...]) -> etree._Element:
                          dependencies=str(index[f"qd[{i}]"]), dependenciesKind="constant")
     for i in joints:
         etree.SubElement(derivatives, "Unknown", index=str(index[f"der(qd[{i}])"]))
+    # In Co-Simulation the initial q is the encoder's reading of q0 (Model Exchange: q0 itself).
     initial = etree.SubElement(structure, "InitialUnknowns")
     unknowns = {}
     for i in joints:
-        unknowns[f"q[{i}]"] = f"q0[{i}]"
-        unknowns[f"qd[{i}]"] = f"qd0[{i}]"
-        unknowns[f"der(q[{i}])"] = f"qd0[{i}]"
+        unknowns[f"q[{i}]"] = (f"q0[{i}]", "encoder_resolution")
+        unknowns[f"qd[{i}]"] = (f"qd0[{i}]",)
+        unknowns[f"der(q[{i}])"] = (f"qd0[{i}]",)
         unknowns[f"der(qd[{i}])"] = None
     for name in sorted(unknowns, key=index.get):
         attributes = {"index": str(index[name])}
         if unknowns[name]:
-            attributes.update(dependencies=str(index[unknowns[name]]), dependenciesKind="constant")
+            knowns = sorted(index[known] for known in unknowns[name])
+            attributes.update(dependencies=" ".join(map(str, knowns)),
+                              dependenciesKind=" ".join(["dependent"] * len(knowns)))
         etree.SubElement(initial, "Unknown", attributes)
     return structure
 

@@ -60,11 +60,14 @@ def _structure(vr_of: dict[str, int]) -> etree._Element:
     etree.SubElement(structure, "ContinuousStateDerivative", valueReference=str(vr_of["der(q)"]),
                      dependencies=str(vr_of["qd"]), dependenciesKind="constant")
     etree.SubElement(structure, "ContinuousStateDerivative", valueReference=str(vr_of["der(qd)"]))
-    initial = {"q": "q0", "qd": "qd0", "der(q)": "qd0", "der(qd)": None}
+    # In Co-Simulation the initial q is the encoder's reading of q0 (Model Exchange: q0 itself).
+    initial = {"q": ("q0", "encoder_resolution"), "qd": ("qd0",), "der(q)": ("qd0",), "der(qd)": None}
     for name, depends_on in initial.items():
         attributes = {"valueReference": str(vr_of[name])}
         if depends_on:
-            attributes.update(dependencies=str(vr_of[depends_on]), dependenciesKind="constant")
+            knowns = sorted(vr_of[known] for known in depends_on)
+            attributes.update(dependencies=" ".join(map(str, knowns)),
+                              dependenciesKind=" ".join(["dependent"] * len(knowns)))
         etree.SubElement(structure, "InitialUnknown", attributes)
     return structure
 

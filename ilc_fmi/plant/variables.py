@@ -152,7 +152,7 @@ def model_variables() -> tuple[Variable, ...]:
     ]
     measurement = [  # (name, start, unit, min, max, description), set from 410 on
         ("encoder_resolution", 0.0, "rad", 0.0, 0.1,
-         "Quantisation step of the reported joint angles q (0 = exact)"),
+         "Quantisation step of the reported joint angles q in Co-Simulation (0 = exact)"),
         ("platform_rock_rms", 0.0, "rad", 0.0, 0.1,
          "RMS of the platform's rocking angle about each horizontal axis (drawn per trial)"),
         ("platform_rock_f_min", 2.0, "Hz", 0.0, None, "Lowest frequency of the rocking"),
