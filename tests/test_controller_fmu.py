@@ -301,8 +301,7 @@ def test_early_end_does_not_write_the_memory(controller, controller_reference, t
     for n in range(10):
         controller.fmu.doStep(n * ref.dt, ref.dt)
     capsys.readouterr()
-    with pytest.raises(FMICallException, match="fmi2Terminate"):
-        controller.fmu.terminate()
+    controller.fmu.terminate()  # a warning, not an error: the host stopped early, the model is fine
     assert "m.npy: not written, the trial is incomplete: 290 of 301 samples not computed" in capsys.readouterr().out
     assert not (tmp_path / "m.npy").exists()
 

@@ -18,7 +18,7 @@ from fmi_hosts import build_host, host_tool, wine, zig
 from fmpy import extract, read_csv, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK
+from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK, fmi2Warning
 from fmpy.validation import validate_fmu
 
 from ilc_fmi import toolchain
@@ -333,6 +333,29 @@ def test_fmu_states_are_refused_with_a_message(native_fmu):
         c.fmu.getFMUState()
     assert c.message() == ("fmi2GetFMUstate: FMU states are not supported by this FMU "
                            "(canGetAndSetFMUstate=false)")
+    c.free()
+
+
+@pytest.mark.parametrize("which", ["native", "python"])
+def test_terminating_before_the_end_warns_and_keeps_the_old_memory(which, native_fmu, controller_fmu,
+                                                                   controller_reference, tmp_path):
+    """A host stopped early (a user ending a run): fmi2Warning and the reason, the memory file left as it was.
+    pythonfmu's fmi2Terminate returns fmi2OK whatever its slave logs, so the Python-backed FMU logs the warning
+    with fmi2Warning as its status and returns fmi2OK."""
+    ref = read_reference(controller_reference)
+    memory = tmp_path / "memory.npy"
+    np.save(memory, np.ones((len(ref), 7)))  # the memory an earlier trial wrote
+    before = memory.read_bytes()
+    c = Controller(native_fmu if which == "native" else controller_fmu)
+    c.start({"memory_out": str(memory)})
+    c.fmu.exitInitializationMode()
+    for n in range(10):
+        c.fmu.doStep(n * ref.dt, ref.dt)
+    status = c.fmu.terminate()
+    assert status == (fmi2Warning if which == "native" else fmi2OK)
+    assert c.message().endswith(f"{memory}: not written, the trial is incomplete: 290 of 301 samples not computed "
+                                "(first: sample 11, t = 0.011 s)")
+    assert memory.read_bytes() == before
     c.free()
 
 

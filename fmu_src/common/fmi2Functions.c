@@ -18,7 +18,8 @@
 #define SNAPSHOT_MAGIC 0x32494d46u /* "FMI2" */
 
 static fmi2Status to_fmi2(ModelStatus result) {
-    return result == MODEL_OK ? fmi2OK : result == MODEL_DISCARD ? fmi2Discard : fmi2Error;
+    return result == MODEL_OK ? fmi2OK : result == MODEL_WARNING ? fmi2Warning
+                                      : result == MODEL_DISCARD ? fmi2Discard : fmi2Error;
 }
 
 static fmi2Status fail(Instance *s, const char *function, const char *text) {

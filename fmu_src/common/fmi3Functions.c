@@ -19,7 +19,8 @@
 #define TIME_VR 0u
 
 static fmi3Status to_fmi3(ModelStatus result) {
-    return result == MODEL_OK ? fmi3OK : result == MODEL_DISCARD ? fmi3Discard : fmi3Error;
+    return result == MODEL_OK ? fmi3OK : result == MODEL_WARNING ? fmi3Warning
+                                      : result == MODEL_DISCARD ? fmi3Discard : fmi3Error;
 }
 
 static void emit(const Instance *s, ModelStatus level, const char *category, char *text) {

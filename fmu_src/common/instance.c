@@ -57,9 +57,9 @@ ModelStatus instance_result(Instance *s, const char *function, ModelStatus statu
     if (s->host.logger && s->log_error) {
         char text[MODEL_MESSAGE_SIZE + 64];
         snprintf(text, sizeof(text), "%s: %s", function, msg);
-        s->host.emit(s, MODEL_DISCARD, "logStatusDiscard", text);
+        s->host.emit(s, status, status == MODEL_WARNING ? "logStatusWarning" : "logStatusDiscard", text);
     }
-    return MODEL_DISCARD;
+    return status;
 }
 
 int instance_allowed(Instance *s, const char *function, int modes) {
@@ -137,13 +137,15 @@ ModelStatus instance_set_debug_logging(Instance *s, const char *function, int lo
     }
     for (i = 0; i < n; i++) {
         if (!categories[i]) return instance_fail(s, function, "category %u is NULL", (unsigned int)i);
-        if (strcmp(categories[i], "logStatusError") == 0 || strcmp(categories[i], "logStatusDiscard") == 0) {
+        if (strcmp(categories[i], "logStatusError") == 0 || strcmp(categories[i], "logStatusWarning") == 0 ||
+            strcmp(categories[i], "logStatusDiscard") == 0) {
             s->log_error = logging_on != 0;
         } else if (strcmp(categories[i], "logInfo") == 0) {
             s->log_info = logging_on != 0;
         } else {
             return instance_fail(s, function,
-                                 "unknown log category \"%s\" (known: logStatusError, logStatusDiscard, logInfo)",
+                                 "unknown log category \"%s\" (known: logStatusError, logStatusWarning, "
+                                 "logStatusDiscard, logInfo)",
                                  categories[i]);
         }
     }
@@ -180,9 +182,10 @@ ModelStatus instance_terminate(Instance *s, const char *function) {
     char msg[MODEL_MESSAGE_SIZE];
     /* Allowed after a Discard, not after an Error (then only a reset or freeing the instance). */
     if (!instance_allowed(s, function, RUNNING | MODE_STEP_FAILED)) return MODEL_ERROR;
-    if (model_terminate(&s->m, msg) != MODEL_OK) return instance_fail(s, function, "%s", msg);
+    const ModelStatus status = model_terminate(&s->m, msg);
+    if (status == MODEL_ERROR) return instance_fail(s, function, "%s", msg);
     s->mode = MODE_TERMINATED;
-    return MODEL_OK;
+    return instance_result(s, function, status, msg);
 }
 
 ModelStatus instance_reset(Instance *s, const char *function) {

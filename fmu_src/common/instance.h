@@ -3,7 +3,7 @@
  * functions onto these; nothing here knows a version's types, nothing there repeats these rules.
  *
  * Every function taking `function` (the FMI function's name, for the messages) returns MODEL_OK,
- * MODEL_DISCARD (a numerical failure of the model: logged, the mode is left as it is, except that a failed
+ * MODEL_WARNING (instance_terminate only: logged, the instance terminated all the same), MODEL_DISCARD (a numerical failure of the model: logged, the mode is left as it is, except that a failed
  * Co-Simulation step enters the step-failed state) or MODEL_ERROR (logged as one line, the instance enters
  * the error state, from which a reset, setting an FMU state or freeing it recovers).
  */

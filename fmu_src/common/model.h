@@ -9,7 +9,8 @@
  *   FMU_STATE_SUPPORTED       1: FMU states, each a copy of the ModelData (which then owns no heap memory)
  * Every function that can fail returns MODEL_ERROR and writes a one-line reason into `msg`
  * (MODEL_MESSAGE_SIZE bytes); MODEL_DISCARD means a numerical failure (a state or derivative that is no
- * longer finite) after which the model data are unchanged.
+ * longer finite) after which the model data are unchanged; MODEL_WARNING (from model_terminate only) means
+ * the call did its job but for a part the message explains, and the model may go on.
  *
  * An instance's model data start zeroed; model_instantiate runs once on them, model_set_start_values at
  * instantiation and at every reset, model_free once at the end.
@@ -23,7 +24,7 @@
 
 #define MODEL_MESSAGE_SIZE 512
 
-typedef enum { MODEL_OK = 0, MODEL_ERROR = 1, MODEL_DISCARD = 2 } ModelStatus;
+typedef enum { MODEL_OK = 0, MODEL_ERROR = 1, MODEL_DISCARD = 2, MODEL_WARNING = 3 } ModelStatus;
 
 typedef enum {
     KIND_UNUSED = 0, /* no variable has this value reference */

@@ -168,23 +168,27 @@ void law_sample(Trial *t, const Gains *g, size_t k, const double q[LAW_JOINTS], 
     t->computed[k] = 1;
 }
 
-int law_next_tau_ilc(const Trial *t, const Gains *g, double *out, char *msg, size_t msg_size) {
-    const size_t n = t->n, shift = (size_t)g->learning_shift;
+int law_trial_incomplete(const Trial *t, char *msg, size_t msg_size) {
     size_t k, missing = 0, first = 0;
-    double gamma[LAW_JOINTS];
-    int i;
-    for (k = n; k-- > 0;) {
+    for (k = t->n; k-- > 0;) {
         if (!t->computed[k]) {
             missing++;
             first = k;
         }
     }
-    if (missing) {
+    if (missing)
         snprintf(msg, msg_size,
                  "the trial is incomplete: %lu of %lu samples not computed (first: sample %lu, t = %.6g s)",
-                 (unsigned long)missing, (unsigned long)n, (unsigned long)first, (double)first * t->dt);
-        return -1;
-    }
+                 (unsigned long)missing, (unsigned long)t->n, (unsigned long)first, (double)first * t->dt);
+    return missing > 0;
+}
+
+int law_next_tau_ilc(const Trial *t, const Gains *g, double *out, char *msg, size_t msg_size) {
+    const size_t n = t->n, shift = (size_t)g->learning_shift;
+    size_t k;
+    double gamma[LAW_JOINTS];
+    int i;
+    if (law_trial_incomplete(t, msg, msg_size)) return -1;
     for (i = 0; i < LAW_JOINTS; i++) gamma[i] = g->gamma * g->gamma_weight[i];
     for (k = 0; k < n; k++) {
         for (i = 0; i < LAW_JOINTS; i++) {

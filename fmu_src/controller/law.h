@@ -19,6 +19,7 @@
 #define law_trial_free INTERNAL_NAME(law_trial_free)
 #define law_sample INTERNAL_NAME(law_sample)
 #define law_next_tau_ilc INTERNAL_NAME(law_next_tau_ilc)
+#define law_trial_incomplete INTERNAL_NAME(law_trial_incomplete)
 #define law_format_number INTERNAL_NAME(law_format_number)
 
 typedef struct {
@@ -56,6 +57,9 @@ void law_trial_free(Trial *t);
 void law_sample(Trial *t, const Gains *g, size_t k, const double q[LAW_JOINTS], const double qd[LAW_JOINTS],
                 double e[LAW_JOINTS], double tau_fb[LAW_JOINTS], double tau[LAW_JOINTS],
                 double tau_id[LAW_JOINTS], double tau_ilc[LAW_JOINTS]);
+
+/* 1 with the message (Trial.incomplete's) when a sample of the trial was not computed, else 0. */
+int law_trial_incomplete(const Trial *t, char *msg, size_t msg_size);
 
 /* The next trial's tau_ilc (n x 7 into out), as law.next_tau_ilc; every sample must have been computed.
    Returns 0, or -1 with the message. */

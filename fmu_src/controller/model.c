@@ -40,6 +40,14 @@ static ModelStatus error(char *msg, const char *format, ...) {
     return MODEL_ERROR;
 }
 
+static ModelStatus warning(char *msg, const char *format, ...) {
+    va_list args;
+    va_start(args, format);
+    vsnprintf(msg, MODEL_MESSAGE_SIZE, format, args);
+    va_end(args);
+    return MODEL_WARNING;
+}
+
 static int in_block(unsigned int vr, unsigned int first, unsigned int count) {
     return vr >= first && vr < first + count;
 }
@@ -325,6 +333,8 @@ ModelStatus model_terminate(ModelData *m, char *msg) {
     k = nearbyint(m->time / t->dt);
     if (k >= 0.0 && k < (double)t->n && !t->computed[(size_t)k]) compute(m, (size_t)k);
     if (!*path) return MODEL_OK;
+    if (law_trial_incomplete(t, reason, sizeof(reason))) /* a host that stopped early did nothing wrong */
+        return warning(msg, "%s: not written, %s", path, reason);
     next = new_rows(t->n);
     if (!next) return error(msg, "%s: not written, out of memory", path);
     if (law_next_tau_ilc(t, &m->gains, next, reason, sizeof(reason))) {

@@ -199,14 +199,18 @@ class Trial:
         self.tau_fb[n], self.saturated[n], self.computed[n] = tau_fb, saturated, True
         return Sample(e=e, tau_fb=tau_fb, tau=tau, tau_id=self.tau_id[n], tau_ilc=self.tau_ilc[n])
 
+    def incomplete(self) -> str:
+        """Why the trial cannot learn yet (samples not computed), or "" when every sample was."""
+        missing = np.flatnonzero(~self.computed)
+        if not missing.size:
+            return ""
+        return (f"the trial is incomplete: {missing.size} of {len(self)} samples not computed "
+                f"(first: sample {missing[0]}, t = {missing[0] * self.dt:.6g} s)")
+
     def next_tau_ilc(self):
         """The next trial's tau_ilc; every sample must have been computed."""
-        missing = np.flatnonzero(~self.computed)
-        if missing.size:
-            raise ValueError(
-                f"the trial is incomplete: {missing.size} of {len(self)} samples not computed "
-                f"(first: sample {missing[0]}, t = {missing[0] * self.dt:.6g} s)"
-            )
+        if self.incomplete():
+            raise ValueError(self.incomplete())
         g = self.gains
         return next_tau_ilc(
             self.tau_ilc, self.tau_fb, g.gamma * g.gamma_weight, shift=g.learning_shift, saturated=self.saturated,

@@ -23,6 +23,7 @@ DESCRIPTION = (
 )
 LOG_CATEGORIES = {
     "logStatusError": "Calls that return an error, with the reason",
+    "logStatusWarning": "Calls that return a warning: a learning memory not written, the trial ended early",
     "logInfo": "Instantiation, initialization, reset",
 }
 _MACROS = {  # C macro -> name of the block's first variable

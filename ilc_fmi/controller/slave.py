@@ -408,7 +408,10 @@ class IlcController(Fmi2Slave):
         n = round(self._time / self._trial.dt)
         if n < len(self._trial) and not self._trial.computed[n]:
             self._compute(n)
-        if self.memory_out:
+        if self.memory_out and self._trial.incomplete():
+            # A host that stops early (a user ending a run) did nothing wrong: warn, keep the old memory.
+            self.log(f"{self.memory_out}: not written, {self._trial.incomplete()}", Fmi2Status.warning)
+        elif self.memory_out:
             try:
                 tau_ilc = self._trial.next_tau_ilc()
             except ValueError as err:
