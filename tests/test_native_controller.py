@@ -336,6 +336,46 @@ def test_fmu_states_are_refused_with_a_message(native_fmu):
     c.free()
 
 
+def test_a_host_that_sets_no_input_in_initialization_starts_on_the_reference(native_fmu, controller_fmu,
+                                                                            controller_reference, tmp_path):
+    """The inputs' start values are the bundled reference's first sample: a host that reads the first output
+    before it set any input commands tau_id(0), as for an arm exactly on the reference, and then the trial of
+    a host that sets them in initialization."""
+    ref = read_reference(controller_reference)
+    for fmu in (native_fmu, controller_fmu):
+        description = read_model_description(str(fmu))
+        start = {v.name: float(v.start) for v in description.modelVariables if v.causality == "input"}
+        assert [start[f"q[{i}]"] for i in range(1, 8)] == list(ref.q_d[0])
+        assert [start[f"qd[{i}]"] for i in range(1, 8)] == list(ref.qd_d[0])
+    unzipped = Path(extract(str(native_fmu), str(tmp_path / "fmu")))
+    host = build_host(tmp_path, False, Path(__file__).with_name("hosts") / "controller_host.c")
+    measured = np.array([_measurement(ref, n * ref.dt) for n in range(len(ref))])
+    on_reference = np.hstack([ref.q_d, ref.qd_d])
+
+    def trial(inputs, *late):
+        np.savetxt(tmp_path / "inputs.txt", inputs, fmt="%.17g")
+        completed = subprocess.run(
+            [str(host), str(unzipped / "binaries" / "linux64" / "ilc_controller_native.so"),
+             read_model_description(str(native_fmu)).guid, (unzipped / "resources").as_uri(), repr(ref.dt),
+             str(tmp_path / "inputs.txt"), "0", "-", "", str(tmp_path / "out.csv"), *late],
+            capture_output=True, text=True, timeout=60)
+        assert completed.returncode == 0, completed.stderr
+        return np.loadtxt(tmp_path / "out.csv", delimiter=",")  # tau, then e
+
+    late = trial(measured, "late")
+    first = trial(on_reference)[0]  # what a host that set the reference's first sample gets
+    np.testing.assert_array_equal(late[0], first)
+    np.testing.assert_array_equal(late[0, 7:], np.zeros(7))  # e = 0: tau is tau_id(0) alone
+    assert np.abs(late[0, :7]).max() < 200  # the arm held on the reference, not driven towards q = 0
+    np.testing.assert_array_equal(late[1:], trial(measured)[1:])
+    python = Controller(controller_fmu)  # the Python-backed FMU, initialized without an input set
+    python.start({})
+    python.fmu.exitInitializationMode()
+    first_python = python.fmu.getReal(python.joints("tau") + python.joints("e"))
+    python.free()
+    np.testing.assert_array_equal(first_python, late[0])
+
+
 @pytest.mark.parametrize("which", ["native", "python"])
 def test_terminating_before_the_end_warns_and_keeps_the_old_memory(which, native_fmu, controller_fmu,
                                                                    controller_reference, tmp_path):

@@ -32,7 +32,7 @@ from ..reference_file import read_reference
 from ..robot.dynamics import dynamics_functions
 from ..zip_archive import write_zip
 from . import documentation, law, memory, resample
-from .variables import BASE_UNITS, NOMINAL_SET, model_variables
+from .variables import BASE_UNITS, NOMINAL_SET, input_starts, model_variables
 
 FMU_NAME = "ilc_controller.fmu"
 HERE = Path(__file__).parent
@@ -52,7 +52,7 @@ def build_controller_fmu(build_dir: Path, reference_csv: Path, force: bool = Fal
     reference = read_reference(reference_csv)
     files = _resources(reference_csv)
     sources = [Path(__file__), Path(documentation.__file__), documentation.RUN_TRIALS]
-    variables = _variables()
+    variables = _variables(reference)
     key = _digest(files, extra=[f"pythonfmu {version('pythonfmu')}", json.dumps(variables)]
                   + [path.read_text() for path in sources])
     files["model.json"] = _model_json(reference, key, variables)
@@ -90,11 +90,11 @@ def _resources(reference_csv):
     }
 
 
-def _variables():
+def _variables(reference):
     """The variable table (`variables.model_variables`) as the slave reads it from model.json, in the order
     of the value references."""
     fields = ("name", "type", "causality", "variability", "initial", "start", "unit", "min", "description")
-    return [{f: getattr(v, f) for f in fields} for v in model_variables()]
+    return [{f: getattr(v, f) for f in fields} for v in model_variables(input_starts(reference))]
 
 
 def _model_json(reference, key, variables):

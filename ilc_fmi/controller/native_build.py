@@ -62,14 +62,14 @@ def generate_files(reference_csv: Path, platforms) -> dict[str, bytes]:
     dt, duration = reference.dt, float(reference.time[-1])
     sources = {Path(name).name: (locations.FMU_SRC / name).read_bytes() for name in HAND_WRITTEN}
     sources.update({name: text.encode() for name, text in native_sources.rnea_code().items()})
-    sources["variables.c"] = native_sources.variables_c().encode()
-    placeholder = native_sources.model_description_xml("{}", SOURCE_FILES, dt, duration)
+    sources["variables.c"] = native_sources.variables_c(reference).encode()
+    placeholder = native_sources.model_description_xml("{}", SOURCE_FILES, reference)
     reference_bytes = reference_csv.read_bytes()
     guid = fmu_guid(dict(sources, **{"modelDescription.xml": placeholder, "resources/reference.csv": reference_bytes}),
                     MODEL_IDENTIFIER)
     sources["variables.h"] = native_sources.variables_h(guid).encode()
     files = {f"sources/{name}": data for name, data in sources.items()}
-    description = native_sources.model_description_xml(guid, SOURCE_FILES, dt, duration)
+    description = native_sources.model_description_xml(guid, SOURCE_FILES, reference)
     files["modelDescription.xml"] = description
     files["resources/reference.csv"] = reference_bytes
     files["documentation/index.html"] = native_documentation.index_html(description, dt, duration, platforms)

@@ -174,7 +174,8 @@ def _reports_errors(method):
 
 
 class _Real(Real):
-    """A Real with unit and min attributes, which pythonfmu's Real does not write."""
+    """A Real with unit and min attributes, which pythonfmu's Real does not write, and its start written with
+    17 significant digits (pythonfmu's 16 may round it: q_d(0) of a reference)."""
 
     def __init__(self, name, unit, minimum=None, **kwargs):
         super().__init__(name, **kwargs)
@@ -184,6 +185,8 @@ class _Real(Real):
     def to_xml(self):
         node = super().to_xml()
         node.find("Real").set("unit", self.unit)
+        if self.start is not None:
+            node.find("Real").set("start", repr(float(self.start)))
         if self.minimum is not None:
             node.find("Real").set("min", repr(self.minimum))
         return node
@@ -219,6 +222,7 @@ class IlcController(Fmi2Slave):
         self.q, self.qd, self.tau, self.tau_id, self.tau_fb, self.tau_ilc, self.e = self._signals
         self._flat_signals = self._signals.reshape(-1)
         self._inputs_end = 2 * N  # q and qd, the inputs, come first
+        self.q[:], self.qd[:] = joints("q"), joints("qd")
         self.Kp, self.Kd, self.gamma_weight, self.tau_max = (joints(s) for s in ("Kp", "Kd", "gamma_weight", "tau_max"))
         for name in ("gamma", "q_filter_cutoff", "learning_shift", "tau_saturation", "reference", "memory_in",
                      "memory_out", "trial"):

@@ -65,13 +65,22 @@ def _parameter(name, vr, type_name, description, start, unit=None, minimum=None)
                     description=description, start=start, unit=unit, min=minimum)
 
 
+def input_starts(reference) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The start values of the inputs q and qd: the reference's first sample q_d(0), qd_d(0). A host that sets
+    no input during initialization then gets the first output for an arm on the reference (tau_fb = 0), not
+    for one at q = 0."""
+    return tuple(map(float, reference.q_d[0])), tuple(map(float, reference.qd_d[0]))
+
+
 @cache
-def model_variables() -> tuple[Variable, ...]:
+def model_variables(inputs_start=None) -> tuple[Variable, ...]:
     """All variables, in the order of their value references (0, 1, 2, ... without gaps: the order in which
-    the Python-backed FMU registers them)."""
+    the Python-backed FMU registers them). inputs_start: (q, qd) start values, from input_starts; None
+    where only names and value references matter."""
+    starts = dict(zip(("q", "qd"), inputs_start or ()))
     variables = []
     for k, (stem, unit, causality, text) in enumerate(SIGNALS):
-        variables += _vector(stem, N_JOINTS * k, unit, text, causality)
+        variables += _vector(stem, N_JOINTS * k, unit, text, causality, start=list(starts.get(stem, [0.0] * N_JOINTS)))
     vr = N_JOINTS * len(SIGNALS)
     variables += _vector("Kp", vr, "N.m/rad", "Proportional gain", start=list(law.DEFAULT_KP), minimum=0.0)
     variables += _vector("Kd", vr + 7, "N.m.s/rad", "Derivative gain", start=list(law.DEFAULT_KD), minimum=0.0)

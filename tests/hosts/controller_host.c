@@ -1,12 +1,13 @@
 /* A minimal FMI 2.0 Co-Simulation host for the learning controller, for Linux (dlopen) and Windows
  * (LoadLibrary): one trial from a file of measurements.
  *
- *     controller_host LIBRARY GUID RESOURCE_URI STEP INPUTS TRIAL MEMORY_IN MEMORY_OUT OUTPUT.csv
+ *     controller_host LIBRARY GUID RESOURCE_URI STEP INPUTS TRIAL MEMORY_IN MEMORY_OUT OUTPUT.csv [late]
  *
  * INPUTS has one line per sample, q[1..7] then qd[1..7] separated by blanks: line n is the measurement at
  * t = n STEP. The host sets trial, memory_in ("-" for none) and memory_out, sets the inputs of sample 0,
  * leaves initialization, then makes one step per further line (setting that line's inputs after the
- * step), and terminates. It writes tau[1..7] and e[1..7] of every sample to OUTPUT.csv with 17
+ * step), and terminates. With `late` it sets no input during initialization, as some hosts do: the
+ * inputs of sample 0 follow the first read of the outputs, before the first step. It writes tau[1..7] and e[1..7] of every sample to OUTPUT.csv with 17
  * significant digits. Exit status 0 when every FMI call returned OK, else 1 with the FMU's messages on
  * stderr. Value references are the controller's: q 0, qd 7, tau 14, e 42, memory_in 82, memory_out 83,
  * trial 84.
@@ -69,11 +70,13 @@ int main(int argc, char **argv) {
     int i, failed = 0;
     Library library;
     FILE *in, *out;
-    if (argc != 10) {
-        fprintf(stderr, "usage: %s LIBRARY GUID RESOURCE_URI STEP INPUTS TRIAL MEMORY_IN MEMORY_OUT OUTPUT.csv\n",
-                argv[0]);
+    int late;
+    if (argc != 10 && !(argc == 11 && strcmp(argv[10], "late") == 0)) {
+        fprintf(stderr, "usage: %s LIBRARY GUID RESOURCE_URI STEP INPUTS TRIAL MEMORY_IN MEMORY_OUT OUTPUT.csv "
+                "[late]\n", argv[0]);
         return 2;
     }
+    late = argc == 11;
     step = atof(argv[4]);
     trial = atoi(argv[6]);
     memories[0] = strcmp(argv[7], "-") == 0 ? "" : argv[7];
@@ -114,7 +117,7 @@ int main(int argc, char **argv) {
     failed |= check(enter(c), "fmi2EnterInitializationMode");
     failed |= check(set_integer(c, &trial_vr, 1, &trial), "fmi2SetInteger");
     failed |= check(set_string(c, memory_vr, 2, memories), "fmi2SetString");
-    failed |= check(set_real(c, input_vr, 14, inputs[0]), "fmi2SetReal");
+    if (!late) failed |= check(set_real(c, input_vr, 14, inputs[0]), "fmi2SetReal");
     failed |= check(exit_initialization(c), "fmi2ExitInitializationMode");
     for (k = 0; k < n && !failed; k++) {
         if (k > 0) {
@@ -124,6 +127,7 @@ int main(int argc, char **argv) {
         failed |= check(get_real(c, output_vr, 14, outputs), "fmi2GetReal");
         for (i = 0; i < 14; i++) fprintf(out, i ? ",%.17g" : "%.17g", outputs[i]);
         fprintf(out, "\n");
+        if (k == 0 && late) failed |= check(set_real(c, input_vr, 14, inputs[0]), "fmi2SetReal");
     }
     if (!failed) failed |= check(terminate(c), "fmi2Terminate");
     free_instance(c);
