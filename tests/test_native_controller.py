@@ -190,7 +190,7 @@ def test_model_description_is_valid_and_agrees_with_the_python_fmu(native_fmu, c
     native_variables = [[getattr(v, f) for f in fields] for v in native.modelVariables]
     for a, b in zip(native_variables, python_variables):
         if a[2] == "Real":  # the start written with repr or %g: the same number
-            a[6], b[6] = float(a[6]), float(b[6])
+            a[6], b[6] = a[6] and float(a[6]), b[6] and float(b[6])  # outputs have none
             a[7], b[7] = a[7] and float(a[7]), b[7] and float(b[7])
         assert a == b
     assert len(native_variables) == len(python_variables)
@@ -271,7 +271,7 @@ def test_step_refusal_names_the_expected_step(native_fmu, tmp_path):
 def test_reset_returns_every_variable_to_its_start_value(native_fmu, controller_reference):
     ref = read_reference(controller_reference)
     c = Controller(native_fmu)
-    reals = [v for v in c.description.modelVariables if v.type == "Real"]
+    reals = [v for v in c.description.modelVariables if v.type == "Real" and v.start is not None]  # not outputs
     c.start({"Kp[1]": 1.0, "gamma": 0.1, "trial": 0, "tau_saturation": True, "memory_out": "x.npy",
              "learning_shift": 3, "nominal.mass[2]": 7.0})
     c.fmu.setReal(c.joints("q") + c.joints("qd"), _measurement(ref, 0.0))
@@ -397,6 +397,47 @@ def test_terminating_before_the_end_warns_and_keeps_the_old_memory(which, native
                                 "(first: sample 11, t = 0.011 s)")
     assert memory.read_bytes() == before
     c.free()
+
+
+@pytest.mark.parametrize("which", ["native", "python"])
+def test_declared_output_dependencies_are_what_the_code_does(which, native_fmu, controller_fmu,
+                                                             controller_reference):
+    """ModelStructure says no output depends on an input at a communication point; moving each input there
+    moves no output. What a step computes from the inputs given before it: q[i] moves tau[i], tau_fb[i] and
+    e[i]; qd[i] moves tau[i] and tau_fb[i]; nothing else (the documented per-joint law)."""
+    fmu = native_fmu if which == "native" else controller_fmu
+    description = read_model_description(str(fmu))
+    outputs = [v.name for v in description.modelVariables if v.causality == "output"]
+    assert [(u.variable.name, u.dependencies) for u in description.outputs] == [(name, []) for name in outputs]
+    assert [u.variable.name for u in description.initialUnknowns] == outputs
+    ref = read_reference(controller_reference)
+    inputs = [f"{stem}[{i}]" for stem in ("q", "qd") for i in JOINTS]
+
+    def run(perturbed):  # perturbed: step -> the input moved by 1e-3 before that step
+        c = Controller(fmu)
+        c.start({})
+        c.fmu.exitInitializationMode()
+        rows = []
+        for n in range(len(inputs) + 1):
+            values = dict(zip(inputs, _measurement(ref, n * ref.dt)))
+            if n in perturbed:
+                values[perturbed[n]] += 1e-3
+            c.fmu.setReal([c.vr[name] for name in inputs], list(values.values()))
+            c.fmu.doStep(n * ref.dt, ref.dt)
+            rows.append(c.fmu.getReal([c.vr[name] for name in outputs]))
+            c.fmu.setReal([c.vr[name] for name in inputs], [v + 0.1 for v in values.values()])
+            assert c.fmu.getReal([c.vr[name] for name in outputs]) == rows[-1]  # no output moved
+        c.free()
+        return np.array(rows)
+
+    base = run({})
+    moved = run({n: name for n, name in enumerate(inputs)}) != base
+    for n, name in enumerate(inputs):
+        stem, joint = name.split("[")
+        expected = {f"tau[{joint}", f"tau_fb[{joint}", f"e[{joint}"} if stem == "q" else \
+            {f"tau[{joint}", f"tau_fb[{joint}"}
+        assert {outputs[k] for k in np.flatnonzero(moved[n])} == expected, name
+    assert not moved[len(inputs)].any()
 
 
 def test_fmusim_runs_a_trial_without_python_like_fmpy(native_fmu, controller_reference, tmp_path):

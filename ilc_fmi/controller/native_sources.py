@@ -111,7 +111,9 @@ def model_description_xml(guid: str, source_files, reference) -> bytes:
         element.append(scalar_variable(v, names))
     structure = etree.SubElement(root, "ModelStructure")
     outputs = etree.SubElement(structure, "Outputs")
-    for v in variables:
+    initial = etree.SubElement(structure, "InitialUnknowns")
+    for v in variables:  # as variables.py says: no output depends on an input at a communication point
         if v.causality == "output":
-            etree.SubElement(outputs, "Unknown", index=str(names[v.name]))
+            etree.SubElement(outputs, "Unknown", index=str(names[v.name]), dependencies="")
+            etree.SubElement(initial, "Unknown", index=str(names[v.name]))
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)

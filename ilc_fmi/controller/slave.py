@@ -312,6 +312,14 @@ class IlcController(Fmi2Slave):
             unit.append(unit.makeelement("BaseUnit", {k: str(v) for k, v in base.items()}))
             units.append(unit)
         root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        # As ilc_fmi/controller/variables.py says: at a communication point no output depends on an input
+        # set there; the outputs are computed at the end of initialization from everything known then.
+        structure = root.find("ModelStructure")
+        initial = structure.makeelement("InitialUnknowns", {})
+        for unknown in structure.find("Outputs"):
+            unknown.set("dependencies", "")
+            initial.append(initial.makeelement("Unknown", {"index": unknown.get("index")}))
+        structure.append(initial)
         return root
 
     @_reports_errors

@@ -45,17 +45,20 @@ BASE_UNITS = {
 _PATH = " (absolute, or relative to the host's working directory)"
 
 
+# At a communication point no output depends on an input set there: every output is computed from the
+# inputs given before the end of initialization or before fmi2DoStep, in that call. Both FMUs declare it
+# (ModelStructure: Outputs with no dependencies; the outputs are InitialUnknowns computed at initialization).
 def _vector(stem, vr, unit, text, causality="parameter", start=0.0, minimum=None, suffix=""):
     fields = {
         "input": dict(variability="continuous"),
-        "output": dict(variability="continuous", initial="exact"),
+        "output": dict(variability="continuous", initial="calculated"),
         "parameter": dict(variability="fixed"),
     }[causality]
     starts = start if isinstance(start, (list, tuple)) else [start] * N_JOINTS
     return [
         Variable(name=f"{stem}[{i + 1}]", vr=vr + i, type="Real", causality=causality,
-                 description=f"{text} of joint {i + 1}{suffix}", start=float(starts[i]), unit=unit, min=minimum,
-                 **fields)
+                 description=f"{text} of joint {i + 1}{suffix}", unit=unit, min=minimum,
+                 start=None if causality == "output" else float(starts[i]), **fields)
         for i in range(N_JOINTS)
     ]
 
