@@ -9,6 +9,10 @@ import html
 from pathlib import Path
 from xml.etree import ElementTree
 
+import pythonfmu
+
+from .. import binary_floor
+
 RUN_TRIALS = Path(__file__).with_name("run_trials.py")
 
 STYLE = """body { font-family: sans-serif; max-width: 60em; margin: 2em auto; line-height: 1.45; }
@@ -168,9 +172,10 @@ so the first interval has a torque; <code>fmi2Terminate</code> computes the last
 did.</li>"""
 
 
-def trial_loop(parameters, failure):
+def trial_loop(parameters, failure, early_end):
     """"The trial loop, step by step" and the memory's format, the same for both controller FMUs but for when
-    parameters can be set and how a failed initialization ends (HTML fragments)."""
+    parameters can be set, how a failed initialization ends and what an early fmi2Terminate returns (HTML
+    fragments)."""
     return f"""<h2>The trial loop, step by step</h2>
 <ol>
 <li>Instantiate the FMU (with logging on, so that its error messages reach you).</li>
@@ -178,19 +183,32 @@ def trial_loop(parameters, failure):
 set the parameters: <code>trial</code> = k; <code>memory_in</code> = the file trial k &minus; 1 wrote
 (ignored in trial 0, which learns from nothing); <code>memory_out</code> = the file for trial k + 1
 (empty: none is written); gains and options if not the defaults; the inputs q, qd from the arm at
-t = 0. {parameters}</li>
+t = 0. {parameters} A host that sets no input during initialization gets the inputs' start values,
+the bundled reference's first sample q_d(0), qd_d(0): its first output is then tau_id(0), as for an
+arm exactly on the reference (with another <code>reference</code> file, set the inputs).</li>
 <li><code>fmi2ExitInitializationMode</code>: the reference, tau_id and the memory are loaded
 {failure}, sample 0 is computed; pass <code>tau</code> to the arm.</li>
 <li>For n = 0 &hellip; N &minus; 2: <code>fmi2DoStep(n h, h)</code>, pass the outputs to the arm and the
-arm's q, qd at t_n+1 to the inputs.</li>
+arm's q, qd at t_n+1 to the inputs. A step computes its sample from the inputs set before it: setting
+an input at a communication point moves no output until the next step (the model description says so:
+the outputs have no dependencies), so the loop with the arm has no algebraic loop. Within a step
+q[i] acts on tau[i], tau_fb[i] and e[i] only, qd[i] on tau[i] and tau_fb[i] only.</li>
 <li><code>fmi2Terminate</code>: computes the last sample and writes <code>memory_out</code> (only when
-every sample was computed, atomically: a run stopped half-way leaves the previous memory intact).</li>
+every sample was computed, atomically). A run stopped before its end (a user ending a simulation)
+is no error: the memory is not written, the previous one stays intact, and the FMU logs a warning
+naming the samples not computed; {early_end}.</li>
 <li><code>fmi2Reset</code> (every variable back to its start value) or a new instance, then the next trial.</li>
 </ol>
 <p>The learning memory is a NumPy <code>.npy</code> file, float64, shape (N, 7): row n is tau_ilc in
 N.m at sample n of the trial's grid, column i is joint i + 1 (<code>numpy.load</code> reads it).
 A memory from another step size has another N and is refused at the first step, with a message
 naming both grids: start again from trial 0 with the new step.</p>"""
+
+
+def _pythonfmu_glibc() -> str:
+    """The glibc pythonfmu's Linux binary needs, as its symbol versions say."""
+    library = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+    return ".".join(map(str, binary_floor.glibc_floor(library.read_bytes())))
 
 
 def index_html(model_description, model):
@@ -223,7 +241,9 @@ pythonfmu 0.7.0 reports every Python exception as <code>fmi2Fatal</code>, and on
 
 {trial_loop("Parameters are read when initialization mode ends.",
             "(a wrong parameter or file ends the call, with fmi2Fatal as pythonfmu reports any Python error, and "
-            "a one-line message naming it)")}
+            "a one-line message naming it)",
+            "the call returns <code>fmi2OK</code> (pythonfmu 0.7.0 returns it from <code>fmi2Terminate</code> "
+            "whatever its Python side reports; the message's status is <code>fmi2Warning</code>)")}
 
 <h2 id="host">What the host needs</h2>
 <ul>
@@ -240,6 +260,8 @@ binary does not link libpython; start the host with, from the Python that has th
 as a shared library),
 {pre(C_HOST_RECIPE)}
 {tested} in fmusim (ten full trials, exit status 0 each).</li>
+<li>Linux: <code>binaries/linux64</code> is pythonfmu's own build, which this project does not compile: it
+needs glibc {_pythonfmu_glibc()} or newer (read from its symbol versions), whatever the Python does.</li>
 <li>Windows: <code>binaries/win64</code> is pythonfmu's, with Python on <code>PATH</code>: {untested.lower()}.
 macOS: no binary.</li>
 </ul>

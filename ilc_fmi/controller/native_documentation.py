@@ -65,7 +65,8 @@ again.</li>
 </ul>
 
 {trial_loop("Parameters are read when initialization mode ends and cannot be set after it.",
-            "(a wrong parameter or file ends the call with <code>fmi2Error</code> and a one-line message naming it)")}
+            "(a wrong parameter or file ends the call with <code>fmi2Error</code> and a one-line message naming it)",
+            "the call returns <code>fmi2Warning</code>")}
 
 <h2 id="host">What the host needs</h2>
 <p>Nothing but the FMU: no Python, no other library (<code>needsExecutionTool="false"</code>). It holds</p>
