@@ -113,7 +113,7 @@ def test_cross_builds_are_reproducible(plant_fmu, tmp_path):
 def test_without_zig_the_build_makes_linux64_and_says_what_it_left_out(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(toolchain, "zig_available", lambda: False)
     fmu = build_plant_fmu(tmp_path, cache_dir=tmp_path / "cache")
-    out = capsys.readouterr().out
+    out, err = capsys.readouterr()
     assert "leaving out win64, darwin64" in out
     with zipfile.ZipFile(fmu) as archive:
         assert [n for n in archive.namelist() if n.startswith("binaries/")] == ["binaries/linux64/iiwa14.so"]
@@ -123,8 +123,8 @@ def test_without_zig_the_build_makes_linux64_and_says_what_it_left_out(monkeypat
     assert "built without zig against this machine" in documentation
     # the machine's compiler links against the machine's glibc; the build says which glibc the binary needs
     floor = ".".join(map(str, binary_floor.glibc_floor(library)))
-    assert (f"warning: linux64 built with the machine's C compiler needs glibc {floor} or newer (with zig, pip "
-            "install ziglang: glibc 2.17)") in out
+    assert err == (f"ilc-fmi: warning: iiwa14 for linux64, built with the machine's C compiler, needs glibc {floor} "
+                   "or newer (with zig, pip install ziglang: glibc 2.17)\n")
     objdump = shutil.which("objdump")
     if objdump:
         (tmp_path / "plant.so").write_bytes(library)

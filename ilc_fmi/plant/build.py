@@ -2,6 +2,7 @@
 platform, pack the archive; cached and reproducible."""
 
 import hashlib
+import sys
 import tempfile
 import uuid
 from dataclasses import dataclass
@@ -148,8 +149,10 @@ def compile_binaries(edition: Edition, files: dict[str, bytes], platforms, cache
                     raise PlantBuildError(str(error)) from error
                 if toolchain.uses_host_compiler(target):
                     floor = ".".join(map(str, binary_floor.glibc_floor(slices[-1])))
-                    progress(f"warning: {platform} built with the machine's C compiler needs glibc {floor} or newer "
-                             f"(with zig, pip install ziglang: glibc {toolchain.GLIBC_FLOOR})")
+                    # a warning, printed even where progress is not (simulate --quiet)
+                    print(f"ilc-fmi: warning: {name} for {platform}, built with the machine's C compiler, needs glibc "
+                          f"{floor} or newer (with zig, pip install ziglang: glibc {toolchain.GLIBC_FLOOR})",
+                          file=sys.stderr, flush=True)
             suffix = toolchain.TARGETS[edition.platforms[platform][0]].suffix
             data = slices[0] if len(slices) == 1 else toolchain.universal_binary(slices)
             binaries[f"binaries/{platform}/{name}{suffix}"] = data
