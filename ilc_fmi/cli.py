@@ -25,6 +25,11 @@ class UserError(Exception):
     """An error a user can fix; printed as one line, without traceback."""
 
 
+def _error_line(err):
+    """An error's message as the one line the command prints (libxml's and others' may span lines)."""
+    return "ilc-fmi: error: " + " ".join(str(err).split())
+
+
 def _build(args):
     from .build import build_all, format_table_ii
 
@@ -36,7 +41,7 @@ def _build(args):
     built = build_all(Path(args.build_dir), sources, failed=failed)
     print(format_table_ii(built["reference"]))
     for err in failed:
-        print(f"ilc-fmi: error: {err}", file=sys.stderr)
+        print(_error_line(err), file=sys.stderr)
     return 1 if failed else 0
 
 
@@ -124,7 +129,7 @@ def _regress(args):
             outcomes.append(regress.check_case(case, artifacts, report_dir=args.report))
             print(outcomes[-1].report())
     except regress.CaseError as err:
-        print(f"ilc-fmi: error: {err}", file=sys.stderr)
+        print(_error_line(err), file=sys.stderr)
         return 2
     failed = [o.case.name for o in outcomes if not o.passed]
     print(f"{len(outcomes) - len(failed)} of {len(outcomes)} cases passed" + (f"; failed: {', '.join(failed)}"
@@ -235,13 +240,13 @@ def main(argv=None):
         return args.run(args)
     except (UserError, ScenarioError, ReferenceError, ResultsError, TrialFailed, PlantBuildError,
             ControllerBuildError) as err:
-        print(f"ilc-fmi: error: {err}", file=sys.stderr)
+        print(_error_line(err), file=sys.stderr)
         return 1
     except BrokenPipeError:  # the reader went away (`ilc-fmi show ellipse | head`): nothing left to say
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (so that the exit's flush does not fail again)
         return 141
     except OSError as err:
-        print(f"ilc-fmi: error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        print(_error_line(f"{err.filename or ''}: {err.strerror or err}"), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         again = " ".join(["ilc-fmi", *(argv if argv is not None else sys.argv[1:])])

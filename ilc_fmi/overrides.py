@@ -57,9 +57,10 @@ def _elements(unit, key, text, where):
         return [(key, text)]
     if f"{key}[1]" not in unit.variables:
         raise ScenarioError(f"{where}: {key!r} is not a vector parameter of {unit.fmu.name}")
-    items = [t.strip() for t in text.strip("[]").split(",")]
+    inner = text[1:-1] if text.endswith("]") else text
+    items = [t.strip() for t in inner.split(",")]
     count = sum(1 for i in range(1, 100) if f"{key}[{i}]" in unit.variables)
-    if not text.endswith("]") or len(items) != count:
+    if not text.endswith("]") or "[" in inner or "]" in inner or len(items) != count:
         raise ScenarioError(f"{where}: a vector needs [{count} values], has {text!r}")
     return [(f"{key}[{i + 1}]", item) for i, item in enumerate(items)]
 

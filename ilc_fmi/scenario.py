@@ -20,7 +20,19 @@ from pathlib import Path
 from fmpy import read_model_description
 from lxml import etree
 
-from .ssp import NS, Budget, ScenarioError, extract_zip, member_path, parse_xml_file, read_ssd, read_ssv, unpack_archive
+from .robot.data import N_JOINTS
+from .ssp import (
+    NS,
+    Budget,
+    ScenarioError,
+    extract_zip,
+    member_path,
+    parse_value,
+    parse_xml_file,
+    read_ssd,
+    read_ssv,
+    unpack_archive,
+)
 from .zip_archive import content_digest, member_digests
 
 TRIALS_ANNOTATION = "org.ilc-fmi.trials"
@@ -30,6 +42,21 @@ MAX_SEED = 2**31 - 1  # the plant's seed is an FMI 2.0 Integer (32-bit)
 MAX_TRIALS = 100_000
 C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,127}")  # an FMU's modelIdentifier names its binary
 START_MODES = ("given", "settled")
+# ilc-fmi's own bounds on parameter values, checked with the FMU's declared range; each has its reason.
+# Any number: no quantity of an arm in SI units comes near 1e12, and beyond it the squares and products
+# of the dynamics lose every digit or overflow (a gain of 8.8e276 would run, to give nothing but inf).
+MAX_MAGNITUDE = 1e12
+MAX_GAIN = 1e4
+LIMITS = {
+    # eq. 6 learns tau_ilc += gamma tau_fb: where the loop tracks (T = 1) each update leaves 1 - gamma of the
+    # error, so it converges only below 2. Larger gains stay allowed, to study divergence, up to 1e4, which
+    # already runs the arm away in the first update; beyond, the update only overflows.
+    "gamma": (0.0, MAX_GAIN),
+    # a joint learns with gamma * gamma_weight[i]: the same bound for the weight
+    **{f"gamma_weight[{i}]": (0.0, MAX_GAIN) for i in range(1, N_JOINTS + 1)},
+    # the update learns from samples after the one it corrects (a delay); the law refuses a lead
+    "learning_shift": (0, None),
+}
 
 
 @dataclass
@@ -108,20 +135,21 @@ def _read_trials(system, ssd_path):
         where = f"{ssd_path}:{annotation.sourceline}: annotation {TRIALS_ANNOTATION}"
         if element is None:
             raise ScenarioError(f"{where}: has no ilc:Trials element")
-        try:
-            settings = TrialSettings(
-                count=int(element.get("count", settings.count)),
-                seed=int(element.get("seed", settings.seed)),
-                stop_max_error_deg=float(element.get("stopMaxErrorDeg", settings.stop_max_error_deg)),
-                step_size=float(element.get("stepSize", settings.step_size)),
-                floor=element.get("floor", "false") == "true",
-                paper_table_iii=element.get("paperTableIII", "false") == "true",
-                start=element.get("start", "given"),
-            )
-        except ValueError as err:
-            raise ScenarioError(f"{where}: {err}") from None
+        settings = TrialSettings(
+            count=_number(element, "Integer", "count", settings.count, where),
+            seed=_number(element, "Integer", "seed", settings.seed, where),
+            stop_max_error_deg=_number(element, "Real", "stopMaxErrorDeg", settings.stop_max_error_deg, where),
+            step_size=_number(element, "Real", "stepSize", settings.step_size, where),
+            floor=element.get("floor", "false") == "true",
+            paper_table_iii=element.get("paperTableIII", "false") == "true",
+            start=element.get("start", "given"),
+        )
         settings.check(where)
     return settings
+
+
+def _number(element, type_, attribute, default, where):
+    return parse_value(type_, element.get(attribute, repr(default)), f"{where}: {attribute}")
 
 
 def check_value(variables, fmu_name, name, type_, value, where):
@@ -140,9 +168,12 @@ def check_value(variables, fmu_name, name, type_, value, where):
         raise ScenarioError(f"{where}: {name!r} = {value} does not fit a 32-bit FMI Integer")
     if variable.type in ("Real", "Integer"):
         low, high = (None if x is None else float(x) for x in (variable.min, variable.max))
-        if low is not None and value < low:
+        own_low, own_high = LIMITS.get(name, (None, None))
+        low = max(x for x in (low, own_low, -MAX_MAGNITUDE) if x is not None)
+        high = min(x for x in (high, own_high, MAX_MAGNITUDE) if x is not None)
+        if value < low:
             raise ScenarioError(f"{where}: {name!r} = {value} is below its minimum {low:g}")
-        if high is not None and value > high:
+        if value > high:
             raise ScenarioError(f"{where}: {name!r} = {value} is above its maximum {high:g}")
 
 

@@ -19,7 +19,6 @@ The archive holds SystemStructure.ssd, both FMUs, one .ssv file per component an
 Every connection runs between two components, so that other SSP tools (libcosim) load it too.
 """
 
-import sys
 import zipfile
 from dataclasses import fields
 from pathlib import Path
@@ -28,14 +27,12 @@ from types import SimpleNamespace
 import numpy as np
 from fmpy import read_model_description
 
-from .files import read_regular_file
 from .initial_state import at_rest, scenario_settled_start
 from .reference_file import read_reference
 from .robot import parameters as P
 from .robot.data import N_JOINTS
 from .scenario import TrialSettings, check_value, trials_annotation
 from .ssp import (
-    MAX_MEMBERS,
     MAX_UNPACKED_BYTES,
     Component,
     Connection,
@@ -44,16 +41,13 @@ from .ssp import (
     ScenarioError,
     System,
     check_identifier,
+    check_members,
     ssd_tree,
     ssv_tree,
     to_bytes,
 )
+from .toml_file import read_toml
 from .zip_archive import content_digest, member_digests, write_zip
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 PLANT_FMU = "resources/iiwa14.fmu"
 # The controller FMU of each implementation, as packed in the archive.
@@ -71,22 +65,10 @@ SECTIONS = {"name": str, "description": str, "trials": dict, "plant": dict, "con
 MAX_SOURCE_BYTES = 1 << 20
 
 
-def read_toml(path, max_bytes, error=ScenarioError):
-    """A TOML file of at most max_bytes as a dict; `error` (a ScenarioError) says what is wrong, in one line."""
-    try:
-        return tomllib.loads(read_regular_file(path, max_bytes).decode("utf-8"))
-    except OSError as err:
-        raise error(f"{path}: cannot read: {err.strerror}") from None
-    except UnicodeDecodeError as err:
-        raise error(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise error(f"{path}: not valid TOML: {err}") from None
-
-
 def read_source(path):
     """The TOML source as a dict, its top-level keys checked (names and types)."""
     path = Path(path)
-    spec = read_toml(path, MAX_SOURCE_BYTES)
+    spec = read_toml(path, MAX_SOURCE_BYTES, ScenarioError)
     unknown = set(spec) - set(SECTIONS)
     if unknown:
         raise ScenarioError(f"{path}: unknown section(s) {sorted(unknown)}")
@@ -277,11 +259,12 @@ def unchanged_since_packed(archive):
     digest of its content); False for an edited archive, a foreign one, or one that can't be read."""
     try:
         with zipfile.ZipFile(archive) as z:
+            check_members(archive, z.infolist())
             members = [m for m in z.infolist() if not m.is_dir()]
-            if len(members) > MAX_MEMBERS or sum(m.file_size for m in members) > MAX_UNPACKED_BYTES:
+            if sum(m.file_size for m in members) > MAX_UNPACKED_BYTES:
                 return False
             files = {m.filename: z.read(m) for m in members}
             comment = z.comment
-    except (OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError):
+    except (ScenarioError, OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError, RuntimeError):
         return False
     return comment == PACKED_MARK + content_digest(member_digests(files)).encode()

@@ -43,6 +43,11 @@ IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,63}")
 MAX_MEMBERS = 1000  # entries of one zip file
 MAX_UNPACKED_BYTES = 1 << 30  # everything one scenario unpacks: the archive and its FMUs
 MAX_XML_BYTES = 16 << 20  # one SSD, SSV or model description
+# Numbers written as text (SSV values, `--set`): plain ASCII decimal literals, as C and XML Schema read them.
+# Python's int() and float() also take `1_0` (ten) and digits of any script, which no other tool reads alike.
+INTEGER_TEXT = re.compile(r"[+-]?[0-9]+", re.ASCII)
+REAL_TEXT = re.compile(r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)",
+                       re.ASCII | re.IGNORECASE)  # non-finite values are read, to be refused by name
 
 
 class ScenarioError(Exception):
@@ -109,11 +114,18 @@ def _format(type_, value):
 
 
 def parse_value(type_, text, where):
+    """The value of SSP/FMI type `type_` that `text` writes (numbers: plain ASCII decimal literals); or
+    ScenarioError naming `where`."""
     try:
+        plain = text.strip(" \t\r\n")
         if type_ == "Real":
-            return float(text)
+            if not REAL_TEXT.fullmatch(plain):
+                raise ValueError(text)
+            return float(plain)
         if type_ == "Integer":
-            return int(text)
+            if not INTEGER_TEXT.fullmatch(plain):
+                raise ValueError(text)
+            return int(plain)
         if type_ == "Boolean":
             if text not in ("true", "false", "1", "0"):
                 raise ValueError(text)
@@ -315,9 +327,35 @@ class Budget:
         self.left -= size
 
 
+ENCRYPTED = 0x1  # bit 0 of a zip entry's general purpose flags
+
+
+def check_members(path, members):
+    """Raise ScenarioError unless the zip entries `members` are plain files and folders inside the archive
+    that can be read without a password: no more than MAX_MEMBERS, no path escapes, no links, no
+    encrypted entries, and no two names for one file (`a.txt` and `./a.txt`, or names that differ
+    only in case, which collide on a case-insensitive disk)."""
+    if len(members) > MAX_MEMBERS:
+        raise ScenarioError(f"{path}: {len(members)} entries, more than the {MAX_MEMBERS} allowed")
+    seen = {}
+    for member in members:
+        name = member.filename
+        if not _plain_relative(name):
+            raise ScenarioError(f"{path}: entry {name!r} points outside the archive")
+        if (member.external_attr >> 16) & 0o170000 == 0o120000:
+            raise ScenarioError(f"{path}: entry {name!r} is a symbolic link")
+        if member.flag_bits & ENCRYPTED:
+            raise ScenarioError(f"{path}: entry {name!r} is encrypted")
+        key = PurePosixPath(name).as_posix().casefold()
+        if key in seen:
+            again = "appears twice" if seen[key] == name else f"names the same file as {seen[key]!r}"
+            raise ScenarioError(f"{path}: entry {name!r} {again}")
+        seen[key] = name
+
+
 def extract_zip(path, destination, budget, what="zip archive"):
-    """Extract the zip file `path` into `destination`, refusing path escapes, links, duplicate entries,
-    more than MAX_MEMBERS entries and more bytes than `budget` has left."""
+    """Extract the zip file `path` into `destination`, refusing what `check_members` refuses and more
+    bytes than `budget` has left."""
     path, destination = Path(path), Path(destination)
     try:
         archive = zipfile.ZipFile(path)
@@ -327,22 +365,12 @@ def extract_zip(path, destination, budget, what="zip archive"):
         raise ScenarioError(f"{path}: not a readable {what}: {err}") from None
     with archive:
         members = archive.infolist()
-        if len(members) > MAX_MEMBERS:
-            raise ScenarioError(f"{path}: {len(members)} entries, more than the {MAX_MEMBERS} allowed")
-        seen = set()
-        for member in members:
-            if not _plain_relative(member.filename):
-                raise ScenarioError(f"{path}: entry {member.filename!r} points outside the archive")
-            if (member.external_attr >> 16) & 0o170000 == 0o120000:
-                raise ScenarioError(f"{path}: entry {member.filename!r} is a symbolic link")
-            if member.filename.rstrip("/") in seen:
-                raise ScenarioError(f"{path}: entry {member.filename!r} appears twice")
-            seen.add(member.filename.rstrip("/"))
+        check_members(path, members)
         # zipfile stops reading an entry at its declared size, so the declared sizes bound what is written.
         budget.take(sum(m.file_size for m in members), path)
         try:
             archive.extractall(destination)
-        except (OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError) as err:
+        except (OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError, RuntimeError) as err:
             raise ScenarioError(f"{path}: cannot unpack: {err}") from None
         return [m.filename for m in members]
 

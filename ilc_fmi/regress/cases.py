@@ -31,16 +31,12 @@ The reference of `cases/<name>.toml` is `references/<name>.csv` beside the cases
 """
 
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from ..toml_file import read_toml
 
 KINDS = ("plant_cs", "plant_me", "controller", "closed_loop")
 COMMON_KEYS = {"kind", "description", "signals", "decimate", "tolerance"}
@@ -52,6 +48,7 @@ KIND_KEYS = {
 }
 PROFILE_KEYS = {"constant", "steps", "amplitude", "frequency", "phase_deg"}
 TOLERANCE_KEYS = ("abs", "rel", "time")
+MAX_CASE_BYTES = 1 << 20
 
 
 class CaseError(ValueError):
@@ -162,12 +159,7 @@ def _profile(name, table, where):
 def load_case(path):
     """Read and check a case file; raise CaseError with a one-line message on any problem."""
     path = Path(path)
-    try:
-        spec = tomllib.loads(path.read_text())
-    except OSError as err:
-        raise CaseError(f"{path}: cannot read the case: {err.strerror}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise CaseError(f"{path}: not valid TOML: {err}") from None
+    spec = read_toml(path, MAX_CASE_BYTES, CaseError)
     kind = spec.get("kind")
     if kind not in KINDS:
         raise CaseError(f"{path}: kind = {kind!r} is not one of {', '.join(KINDS)}")

@@ -23,14 +23,17 @@ when the points are planned (see `plan`). Every error is one line naming the fil
 
 import math
 import re
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..scenario_source import read_toml
 from ..ssp import ScenarioError
+from ..toml_file import read_toml
 
 MAX_SWEEP_BYTES = 1 << 20
 MAX_POINTS = 100_000
+MAX_FLOAT = sys.float_info.max  # a number in a sweep file must be a float: an integer beyond it is none
+MAX_DRAWN_INTEGER = 2**63 - 1  # random integers are drawn as 64-bit integers
 TOP_KEYS = {"scenario", "trials", "set", "grid", "zip", "random"}
 RANDOM_KINDS = ("uniform", "log_uniform", "integers", "choice")
 SCALE = re.compile(r"scale\(((?:plant|controller)\.[A-Za-z_][A-Za-z0-9_.]*)\)")
@@ -96,6 +99,9 @@ def parse_sweep(spec, path):
     for section in ("set", "grid", "zip", "random"):
         if section in spec and not isinstance(spec[section], dict):
             fail(section, "must be a table ([" + section + "])")
+    for section in ("grid", "zip"):
+        if section in spec and not spec[section]:
+            fail(section, "names no axis; give one or leave the table out")
     fixed = dict(spec.get("set", {}))
     for name, value in fixed.items():
         _check_name(f"set.{name!r}", name, fail)
@@ -138,7 +144,8 @@ def _is_int(value):
 
 
 def _is_number(value):
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    """A finite number that a float holds (an integer of hundreds of digits is none)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and -MAX_FLOAT <= value <= MAX_FLOAT
 
 
 def _is_scalar(value):
@@ -183,12 +190,18 @@ def _range(key, given, fail):
         fail(key, f"range log = {log!r} is not true or false")
     if ("step" in given) == ("num" in given):
         fail(key, "a range needs either step or num")
+    if not math.isfinite(float(stop) - float(start)):
+        fail(key, f"range from {start!r} to {stop!r} spans more than a float holds")
     if "num" in given:
         num = given["num"]
         if not _is_int(num) or num < 1:
             fail(key, f"range num {num!r} is not a number of values (an integer >= 1)")
+        if num > MAX_POINTS:
+            fail(key, f"range has {num} values; at most {MAX_POINTS}")
         if log and (start <= 0 or stop <= 0):
             fail(key, "a log range needs start and stop > 0")
+        if log and not math.isfinite(stop / start):
+            fail(key, f"log range from {start!r} to {stop!r}: their ratio is more than a float holds")
         if num == 1:
             return [start]
         if log:
@@ -202,9 +215,12 @@ def _range(key, given, fail):
         fail(key, f"range step {step!r} is not a number")
     if step == 0:
         fail(key, "range step is 0; it must move from start towards stop")
-    if (stop - start) / step < 0:
+    steps = (stop - start) / step
+    if steps < 0:
         fail(key, f"range step {step!r} goes away from stop {stop!r}")
-    count = int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1
+    if not steps < MAX_POINTS:  # also an infinite number of steps, before any value is made
+        fail(key, f"range has more than {MAX_POINTS} values")
+    count = int(math.floor(steps * (1 + 1e-12) + 1e-9)) + 1
     if count > MAX_POINTS:
         fail(key, f"range has {count} values; at most {MAX_POINTS}")
     integers = all(_is_int(given[p]) for p in ("start", "step"))
@@ -229,8 +245,10 @@ def _draw(key, name, given, fail):
         return kind, list(arguments)
     if len(arguments) != 2 or not all(map(_is_number, arguments)) or arguments[0] > arguments[1]:
         fail(key, f"{kind} needs [low, high] with low <= high, has {arguments!r}")
-    if kind == "integers" and not all(map(_is_int, arguments)):
-        fail(key, f"integers needs integer bounds, has {arguments!r}")
+    if not math.isfinite(float(arguments[1]) - float(arguments[0])):
+        fail(key, f"{kind} from {arguments[0]!r} to {arguments[1]!r} spans more than a float holds")
+    if kind == "integers" and not all(_is_int(a) and abs(a) <= MAX_DRAWN_INTEGER for a in arguments):
+        fail(key, f"integers needs integer bounds within +-{MAX_DRAWN_INTEGER} (64 bits), has {arguments!r}")
     if kind == "log_uniform" and arguments[0] <= 0:
         fail(key, f"log_uniform needs bounds > 0, has {arguments!r}")
     return kind, list(arguments)

@@ -1,0 +1,50 @@
+"""TOML files from outside (scenario sources, sweep files, regression cases), read bounded and total.
+
+A file is read only when it is a regular file of at most `max_bytes`; it must be UTF-8 TOML whose
+tables and arrays nest at most MAX_DEPTH deep. Whatever is wrong ends in one exception of the
+caller's class with a one-line message that names the file.
+"""
+
+import sys
+
+from .files import read_regular_file
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+# No ilc-fmi file nests deeper than a table of tables of a list; tomllib recurses once per level and
+# runs out of stack some hundred levels down, so the bound is far above use and far below that.
+MAX_DEPTH = 16
+
+
+def read_toml(path, max_bytes, error):
+    """The TOML file `path` as a dict; raise `error` (an exception class) with one line on any problem."""
+    try:
+        spec = tomllib.loads(read_regular_file(path, max_bytes).decode("utf-8"))
+    except OSError as err:
+        raise error(f"{path}: cannot read: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise error(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{path}: not valid TOML: {err}") from None
+    except RecursionError:
+        raise error(f"{path}: nested more than {MAX_DEPTH} tables or arrays deep") from None
+    if _depth(spec) > MAX_DEPTH:
+        raise error(f"{path}: nested more than {MAX_DEPTH} tables or arrays deep")
+    return spec
+
+
+def _depth(value):
+    """How deep tables and arrays nest in `value` (a scalar: 0), without recursion."""
+    deepest, stack = 0, [(value, 1)]
+    while stack:
+        item, level = stack.pop()
+        children = item.values() if isinstance(item, dict) else item if isinstance(item, list) else None
+        if children is None:
+            continue
+        deepest = max(deepest, level)
+        if level <= MAX_DEPTH:
+            stack.extend((child, level + 1) for child in children)
+    return deepest
