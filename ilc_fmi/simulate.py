@@ -22,6 +22,7 @@ from .robot.kinematics import kinematics_functions
 from .scenario import load_scenario
 from .scenario_source import REFERENCE
 from .ssp import IDENTIFIER, ScenarioError
+from .state_schema import summary_problem
 
 DIVERGENCE_BOUND_DEG = 45.0  # far beyond any tracking error: the arm is running away
 # A rise that the draw of the non-repetitive effects cannot explain: over 100 trials of `ellipse` the RMS
@@ -173,6 +174,10 @@ def _run(scenario, applied, reference, reference_path, folder, options):
     digest = _run_digest(scenario, applied)
     summary = results.read_summary(out) if options.resume and previous else None
     if summary is not None:
+        wrong = summary_problem(summary)
+        if wrong:
+            raise results.ResultsError(f"{out / 'summary.json'}: not a summary this run can resume ({wrong}); run "
+                                       "without --resume to start over, or choose another --out")
         _check_resume(summary, scenario, parameters, digest, out)
         if summary.get("compact", False) != options.compact:
             raise results.ResultsError(f"{out}: the run being resumed writes its trials as "

@@ -19,7 +19,8 @@ import time
 from pathlib import Path
 
 from .. import results
-from ..files import write_atomically
+from ..files import read_regular_file, write_atomically
+from ..state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
 from .execute import OnDask, Serial, run_point, unpack_point
 from .table import write_table
 
@@ -28,6 +29,8 @@ TABLE = "points.csv"
 # sweep.json and points.csv are rewritten whole (a few ms per hundred points): at most once a second,
 # and after the last point, so that a sweep of thousands of short points does not wait on them
 WRITE_INTERVAL = 1.0
+MAX_STATE_BYTES = 256 << 20  # sweep.json of MAX_POINTS points with their trials
+TIMES = ("seconds", "cpu_seconds", "worker", "max_rss_kib")  # what the record of a finished point adds
 
 
 def default_folder(sweep):
@@ -62,12 +65,18 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
                   "trials": []}
         before = previous.get(point.folder, {})
         folder = out / point.folder
-        if before.get("digest") == point.digest and _summary_digest(folder) == point.digest:
-            if before.get("status") in ("done", "diverged"):
-                records.append(dict(before, **{k: record[k] for k in ("index", "values", "cell")}))
-                continue
+        summary = _point_summary(folder)
+        same_run = summary is not None and summary["digest"] == point.digest
+        if same_run and before.get("digest") == point.digest and before.get("status") in ("done", "diverged") \
+                and summary["trials"] and "stopped" not in summary:
+            # the statistics are the point's own; the sweep's record only says that it finished, and when
+            record.update({key: before[key] for key in TIMES if key in before}, trials=point_trials(summary),
+                          status="diverged" if summary.get("diverging") else "done",
+                          message=summary.get("diverging", ""))
+            records.append(record)
+            continue
         records.append(record)
-        continue_run = resume and _summary_digest(folder) == point.digest
+        continue_run = resume and same_run
         jobs.append((point.folder, (shipped, str(folder), point.overrides, continue_run, ship_back)))
     skipped = len(points) - len(jobs)
     state = {"sweep": str(sweep.path), "archive": archive.name, "axes": sweep.axis_names(),
@@ -121,23 +130,36 @@ def _short(value):
     return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
-def _summary_digest(folder):
+def point_trials(summary):
+    """The per-trial statistics a sweep keeps of a point: from the point's own summary.json."""
+    return [{key: entry[key] for key in SWEEP_TRIAL} for entry in summary["trials"]]
+
+
+def _point_summary(folder):
+    """The point's summary.json when it is one (see state_schema), else None: the point runs again."""
     try:
         summary = results.read_summary(folder)
     except results.ResultsError:
         return None
-    return (summary or {}).get("digest")
+    return summary if summary is not None and summary_problem(summary) is None else None
 
 
 def _read_state(out):
+    """The records of `out`'s sweep.json by point folder ({} when there is none); ResultsError when it is
+    not one (see state_schema)."""
     path = out / STATE
     if not path.is_file():
         return {}
     try:
-        state = json.loads(path.read_text())
-        return {record["point"]: record for record in state["points"]}
-    except (ValueError, KeyError, TypeError):
-        raise results.ResultsError(f"{path}: not an ilc-fmi sweep state; remove it or choose another --out") from None
+        state = json.loads(read_regular_file(path, MAX_STATE_BYTES))
+    except OSError as err:
+        raise results.ResultsError(f"{path}: cannot read: {err.strerror}") from None
+    except ValueError as err:
+        raise results.ResultsError(f"{path}: not valid JSON ({err}); remove it or choose another --out") from None
+    wrong = sweep_state_problem(state)
+    if wrong:
+        raise results.ResultsError(f"{path}: not an ilc-fmi sweep state ({wrong}); remove it or choose another --out")
+    return {record["point"]: record for record in state["points"]}
 
 
 def _write(out, state, sweep):
