@@ -106,11 +106,16 @@ def _sweep(args):
         raise UserError(f"--workers {args.workers}: needs 0 (in this process) or more")
     if args.workers is not None and args.scheduler:
         raise UserError("--workers and --scheduler: choose one (a scheduler's cluster has its own workers)")
+    dask_config = None
+    if args.dask_config:
+        from .sweep.dask_config import read_settings
+
+        dask_config = read_settings(args.dask_config)
     sweep = load_sweep(args.sweep)
     archive = _archive(sweep.scenario_argument(), args.build_dir, echo=lambda line: print(line, file=sys.stderr))
     points = plan(sweep, archive)
     records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume)
+                        resume=args.resume, dask_config=dask_config)
     return 1 if any(r["status"] == "failed" for r in records) else 0
 
 
@@ -207,7 +212,11 @@ def parser():
     sweep.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core; "
                        "0: run the points one after the other in this process, without Dask)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
-                       help="a running Dask scheduler (tcp://host:8786) whose workers have ilc-fmi installed")
+                       help="a running Dask scheduler (tcp://host:8786, tls://host:8786) whose workers have ilc-fmi "
+                       "installed; it runs whatever its clients send, so use TLS across machines (see --dask-config)")
+    sweep.add_argument("--dask-config", metavar="FILE",
+                       help="Dask settings for this sweep (YAML, as in ~/.config/dask), such as the TLS files of "
+                       "--scheduler: distributed.comm.tls.ca-file, .client.cert, .client.key")
     sweep.add_argument("--out", help="the sweep's folder (default: results/sweeps/<sweep file name>)")
     sweep.add_argument("--resume", action="store_true",
                        help="skip the points that finished with the same values and archive; continue the rest")

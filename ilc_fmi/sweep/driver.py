@@ -38,22 +38,23 @@ def default_folder(sweep):
 
 
 def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, resume=False, echo=print,
-              task=run_point, plot=True):
+              task=run_point, plot=True, dask_config=None):
     """Run `points` (from `plan`) of `sweep` on `archive`; return the points' records in plan order.
 
     `workers` 0 runs the points one after the other in this process, without Dask; otherwise a
-    LocalCluster of `workers` processes (default: one per core), or the cluster at `scheduler`.
+    LocalCluster of `workers` processes (default: one per core), or the cluster at `scheduler`;
+    `dask_config` ({"dotted.key": value}, see `dask_config`) applies to Dask while the sweep runs.
     """
     out = Path(out) if out is not None else default_folder(sweep)
     out.mkdir(parents=True, exist_ok=True)
     lock = results._lock_folder(out)
     try:
-        return _run(sweep, points, Path(archive), out, workers, scheduler, resume, echo, task, plot)
+        return _run(sweep, points, Path(archive), out, workers, scheduler, resume, echo, task, plot, dask_config)
     finally:
         results._unlock_folder(lock)
 
 
-def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, plot):
+def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, plot, dask_config):
     previous = _read_state(out) if resume else {}
     records, jobs = [], []
     data = archive.read_bytes()
@@ -85,7 +86,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
     echo(f"sweep {sweep.path.name}: {len(points)} points on {archive.name}"
          + (f", {skipped} finished before" if skipped else "") + f"; results: {out}")
     by_folder = {record["point"]: record for record in records}
-    engine = Serial() if workers == 0 else OnDask(workers, scheduler)
+    engine = Serial() if workers == 0 else OnDask(workers, scheduler, dask_config)
     started = written = time.perf_counter()
     with engine:
         if jobs and engine.dashboard:

@@ -28,6 +28,7 @@ from pathlib import Path
 from .spec import SweepError
 
 _ARCHIVES = {}  # archive digest -> this process's copy of the archive
+LOOPBACK = "127.0.0.1"  # where the local cluster listens
 
 
 class _Quiet:
@@ -130,30 +131,47 @@ class Serial:
 
 class OnDask:
     """Points as tasks on Dask: a LocalCluster of `workers` single-threaded processes, or the cluster at
-    `scheduler`. A task whose worker dies is re-run by Dask (up to its allowed-failures, 3 by default)."""
+    `scheduler`. A task whose worker dies is re-run by Dask (up to its allowed-failures, 3 by default).
 
-    def __init__(self, workers=None, scheduler=None):
+    A Dask cluster runs whatever its clients send, as the user its workers run as. So the local cluster
+    listens on the loopback only (scheduler, workers and dashboard) and speaks TLS with credentials made
+    for this sweep alone (`Security.temporary`): another user of the machine cannot send it tasks. A
+    `scheduler` is trusted as given; `dask_config` (settings as `dask_config.read_settings` returns them)
+    carries what Dask needs to reach it safely, such as its TLS files."""
+
+    def __init__(self, workers=None, scheduler=None, dask_config=None):
         self.workers, self.scheduler = workers, scheduler
-        self.client = self.cluster = None
+        self.settings = dask_config or {}
+        self.client = self.cluster = self._config = None
 
     def __enter__(self):
         import logging
 
         try:
+            import dask
             from distributed import Client, LocalCluster
+            from distributed.security import Security
         except ImportError:
             raise SweepError("dask.distributed is not installed: pip install 'ilc-fmi[sweep]', or run the points "
                              "in this process with --workers 0") from None
-        if self.scheduler:
-            try:
-                self.client = Client(self.scheduler, timeout="20s")
-            except (OSError, TimeoutError, ValueError) as err:
-                raise SweepError(f"{self.scheduler}: cannot reach the Dask scheduler ({err})") from None
-        else:
-            self.cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
-                                        processes=True, host="127.0.0.1", dashboard_address=":0",
-                                        silence_logs=logging.ERROR)
-            self.client = Client(self.cluster)
+        self._config = dask.config.set(self.settings)
+        self._config.__enter__()
+        try:
+            if self.scheduler:
+                self.client = Client(self.scheduler, timeout="20s", security=Security())
+            else:
+                self.cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
+                                            processes=True, host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
+                                            security=Security.temporary(), silence_logs=logging.ERROR)
+                self.client = Client(self.cluster)
+        except (OSError, TimeoutError, ValueError, TypeError) as err:
+            self.__exit__()
+            where = self.scheduler or "the local Dask cluster"
+            raise SweepError(f"{where}: cannot start or reach the Dask scheduler ({' '.join(str(err).split())})") \
+                from None
+        except BaseException:
+            self.__exit__()
+            raise
         return self
 
     def __exit__(self, *exc):
@@ -161,6 +179,9 @@ class OnDask:
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
         return False
 
     @property
