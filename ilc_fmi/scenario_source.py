@@ -265,6 +265,6 @@ def unchanged_since_packed(archive):
                 return False
             files = {m.filename: z.read(m) for m in members}
             comment = z.comment
-    except (ScenarioError, OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError, RuntimeError):
+    except (ScenarioError, OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError):
         return False
     return comment == PACKED_MARK + content_digest(member_digests(files)).encode()

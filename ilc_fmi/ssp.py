@@ -370,7 +370,7 @@ def extract_zip(path, destination, budget, what="zip archive"):
         budget.take(sum(m.file_size for m in members), path)
         try:
             archive.extractall(destination)
-        except (OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError, RuntimeError) as err:
+        except (OSError, zipfile.BadZipFile, ValueError, EOFError, NotImplementedError) as err:
             raise ScenarioError(f"{path}: cannot unpack: {err}") from None
         return [m.filename for m in members]
 
