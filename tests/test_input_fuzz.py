@@ -15,6 +15,7 @@ import re
 import shutil
 import struct
 import time
+import tracemalloc
 import zipfile
 from pathlib import Path
 
@@ -37,8 +38,19 @@ SEED = 20261218
 TOML_CASES, SET_CASES, SUMMARY_CASES, STATE_CASES = 400, 400, 24, 24
 
 NUMBERS = ["0", "1", "-1", "3", "0.5", "2.5e2", "1e308", "-1.7e308", "1.7e308", "5e-324", "1e-300", "nan", "inf",
-           "-inf", str(10**400), str(-10**30), "2147483648", "9223372036854775808", "1e29", "1_000", "100000",
-           "3000000", str(10**12)]
+           "-inf", str(10**400), str(10**308), str(-10**308), str(-10**30), "2147483648", "9223372036854775808",
+           "1e29", "1_000", "100000", str(10**12)]
+COUNTS = ["0", "1", "2", "3", "-1", "1.5", "true", "100000", "100001", "3000000"]  # num and count: never more
+# than 3e6, so that a reader without its count check allocates (and fails below) instead of running out of memory
+MAX_READ_BYTES = 8 << 20  # what reading a sweep file of at most 1 MiB may take, far below 3e6 values
+RANGES = ["{start = 0, stop = 1e308, step = 1e-300}", "{start = -1.7e308, stop = 1.7e308, step = 1}",
+          f"{{start = -{10**308}, stop = {10**308}, step = 1}}", f"{{start = 0, stop = {10**400}, step = 1}}",
+          "{start = 0, stop = 1, num = 3000000}", "{start = 5e-324, stop = 1e308, num = 3, log = true}",
+          "{start = -1.7e308, stop = 1.7e308, num = 3}", "{start = 1, stop = 0, step = 0.5}",
+          "{start = 0, stop = 1, step = 0}", "{start = 0, stop = 2, step = 1}"]
+DRAWS = ["{uniform = [-1.7e308, 1.7e308]}", f"{{integers = [0, {10**29}]}}", "{integers = [0, 1e29]}",
+         f"{{integers = [-{2**63 + 1}, 0]}}", "{log_uniform = [5e-324, 1e308]}", "{uniform = [1, 0]}",
+         "{uniform = [0, 2]}", "{integers = [1, 5]}"]
 SANE = ["0", "1", "2", "3", "0.5", "0.25", "5"]
 NAMES = ['"controller.gamma"', '"plant.payload_mass"', '"controller.Kp[2]"', '"scale(controller.Kp)"',
          '"trials.count"', '"plant.seed"', '"controller.gamma_weight[3]"', '"bogus"', '"controller.\\u0661"',
@@ -58,10 +70,13 @@ def toml_value(rng, depth=0):
         return pick(['"high"', '"a\\nb"', '""', "true", "false"])
     if kind in (2, 3):
         return "[" + ", ".join(toml_value(rng, depth + 1) for _ in range(rng.integers(0, 4))) + "]"
+    if kind in (4, 5, 6) and rng.random() < 0.5:  # an edge written out, which random parts rarely meet
+        pool = DRAWS if kind == 6 else RANGES
+        return pool[rng.integers(len(pool))]
     if kind == 4:
         return f"{{start = {pick(NUMBERS)}, stop = {pick(NUMBERS)}, step = {pick(NUMBERS)}}}"
     if kind == 5:
-        return (f"{{start = {pick(NUMBERS)}, stop = {pick(NUMBERS)}, num = {pick(NUMBERS)}, "
+        return (f"{{start = {pick(NUMBERS)}, stop = {pick(NUMBERS)}, num = {pick(COUNTS)}, "
                 f"log = {pick(['true', 'false'])}}}")
     if kind == 6:
         return f"{{{pick(['uniform', 'log_uniform', 'integers'])} = [{pick(NUMBERS)}, {pick(NUMBERS)}]}}"
@@ -75,6 +90,19 @@ def toml_value(rng, depth=0):
     return "[" + ", ".join(pick(NUMBERS) for _ in range(rng.integers(1, 4))) + "]"
 
 
+def one_axis_sweep(rng, archive):
+    """The bytes of a sweep file that is sound but for one random axis (and, at times, its scenario)."""
+    scenario = f'"{archive}"' if rng.random() < 0.8 else SCENARIOS[rng.integers(len(SCENARIOS))]
+    section = ("grid", "zip", "random")[rng.integers(3)]
+    name = NAMES[rng.integers(len(NAMES))] if rng.random() < 0.3 else ('"plant.payload_mass"', '"plant.seed"',
+                                                                      '"controller.gamma"')[rng.integers(3)]
+    lines = [f"scenario = {scenario}", "trials = 1", f"[{section}]"]
+    if section == "random":
+        lines += [f"count = {COUNTS[rng.integers(len(COUNTS))] if rng.random() < 0.3 else '2'}", "seed = 1"]
+    lines.append(f"{name} = {toml_value(rng)}")
+    return ("\n".join(lines) + "\n").encode()
+
+
 def hostile_sweep(rng, archive):
     """The bytes of a sweep file: a scenario, maybe trials, and random tables of random axes."""
     scenario = f'"{archive}"' if rng.random() < 0.8 else SCENARIOS[rng.integers(len(SCENARIOS))]
@@ -86,7 +114,7 @@ def hostile_sweep(rng, archive):
             continue
         lines.append(f"[{section}]")
         if section == "random" and rng.random() < 0.8:
-            lines += [f"count = {NUMBERS[rng.integers(len(NUMBERS))]}", f"seed = {NUMBERS[rng.integers(len(NUMBERS))]}"]
+            lines += [f"count = {COUNTS[rng.integers(len(COUNTS))]}", f"seed = {NUMBERS[rng.integers(len(NUMBERS))]}"]
         for name in rng.choice(NAMES, size=int(rng.integers(0, 3)), replace=False):
             lines.append(f"{name} = {toml_value(rng)}")
     data = ("\n".join(lines) + "\n").encode()
@@ -113,13 +141,24 @@ def sections_of(data):
     return set(re.findall(rb"^\[(\w+)\]$", data, flags=re.MULTILINE))
 
 
+def read_sweep_measured(path):
+    """load_sweep(path), or the SweepError it raised, and the most memory it took meanwhile."""
+    tracemalloc.start()
+    try:
+        return load_sweep(path), tracemalloc.get_traced_memory()[1]
+    except SweepError as err:
+        return err, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
 def test_hostile_toml_files_are_accepted_by_the_rules_or_refused_with_one_line(archive, tmp_path, capsys):
     rng = np.random.default_rng(SEED)
     outcomes = {"refused": 0, "accepted": 0, "planned": 0}
     started = time.perf_counter()
     for case in range(TOML_CASES):
         path = tmp_path / f"sweep_{case}.toml"
-        data = hostile_sweep(rng, archive)
+        data = one_axis_sweep(rng, archive) if case % 2 else hostile_sweep(rng, archive)
         path.write_bytes(data)
         label = f"case {case}: {data[:300]!r}"
         for reader, error in ((read_source, ScenarioError), (load_case, CaseError)):  # the same TOML, other readers
@@ -127,10 +166,10 @@ def test_hostile_toml_files_are_accepted_by_the_rules_or_refused_with_one_line(a
                 reader(path)
             except error as err:
                 assert_one_line(str(err), str(path))
-        try:
-            sweep = load_sweep(path)
-        except SweepError as err:
-            assert_one_line(str(err), str(path))
+        sweep, peak = read_sweep_measured(path)
+        assert peak < MAX_READ_BYTES, f"{label}: {peak:,} bytes allocated to read it"
+        if isinstance(sweep, SweepError):
+            assert_one_line(str(sweep), str(path))
             outcomes["refused"] += 1
             if case % 8 == 0:  # and as the command prints it
                 assert main(["sweep", str(path), "--out", str(tmp_path / "never")]) == 1
@@ -164,7 +203,7 @@ SET_NAMES = ["controller.gamma", "controller.Kp[2]", "controller.Kp", "controlle
              "trials.count", "trials.seed", "plant.seed", "controller.gamma_weight[1]", "controller.learning_shift",
              "trials.floor", "controller.q_filter_cutoff"]
 TEXT_PARTS = ["0", "1", "2", "7", "10", "0.5", ".", "e", "E", "+", "-", "_", "\u0661", "\uff13", "1e308", "8.8e276",
-              "1e12", "1e4", "nan", "inf", " ", "true", "x", "9" * 40, ","]
+              "1e12", "1e4", "nan", "inf", " ", "true", "x", "9" * 40, ",", "\n"]
 
 
 def hostile_text(rng):
@@ -185,7 +224,7 @@ def hostile_text(rng):
 PLAIN = re.compile(r"\s*[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?\s*")  # the rule, written out again
 
 
-def test_hostile_set_values_are_taken_only_as_plain_decimals_in_range(archive, tmp_path):
+def test_hostile_set_values_are_taken_only_as_plain_decimals_in_range(archive, tmp_path, capsys):
     rng = np.random.default_rng(SEED + 1)
     scenario = load_scenario(archive, tmp_path / "work")
     pristine = _state(scenario)
@@ -194,6 +233,12 @@ def test_hostile_set_values_are_taken_only_as_plain_decimals_in_range(archive, t
         name, text = SET_NAMES[rng.integers(len(SET_NAMES))], hostile_text(rng)
         label = f"case {case}: --set {name}={text!r}"
         _restore(scenario, pristine)
+        if "\n" in text:  # the message quotes it: the command must still print one line
+            status = main(["show", str(archive), "--set", f"{name}={text}"])
+            err_lines = capsys.readouterr().err.splitlines()
+            assert status == 0 or (len(err_lines) == 1 and err_lines[0].startswith("ilc-fmi: error: ")), \
+                (label, err_lines)
+            continue
         try:
             applied = apply_overrides(scenario, {name: text})
         except ScenarioError as err:
