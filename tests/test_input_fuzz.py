@@ -94,12 +94,14 @@ def one_axis_sweep(rng, archive):
     """The bytes of a sweep file that is sound but for one random axis (and, at times, its scenario)."""
     scenario = f'"{archive}"' if rng.random() < 0.8 else SCENARIOS[rng.integers(len(SCENARIOS))]
     section = ("grid", "zip", "random")[rng.integers(3)]
-    name = NAMES[rng.integers(len(NAMES))] if rng.random() < 0.3 else ('"plant.payload_mass"', '"plant.seed"',
+    name = NAMES[rng.integers(len(NAMES))] if rng.random() < 0.15 else ('"plant.payload_mass"', '"plant.seed"',
                                                                       '"controller.gamma"')[rng.integers(3)]
     lines = [f"scenario = {scenario}", "trials = 1", f"[{section}]"]
     if section == "random":
         lines += [f"count = {COUNTS[rng.integers(len(COUNTS))] if rng.random() < 0.3 else '2'}", "seed = 1"]
-    lines.append(f"{name} = {toml_value(rng)}")
+    edges = DRAWS if section == "random" else RANGES
+    value = edges[rng.integers(len(edges))] if rng.random() < 0.5 else toml_value(rng)
+    lines.append(f"{name} = {value}")
     return ("\n".join(lines) + "\n").encode()
 
 
