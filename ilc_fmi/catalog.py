@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .locations import SCENARIO_DIR
 from .overrides import SET_BY_THE_MASTER
+from .scenario import parameter_range
 from .scenario_source import read_source, unit_of
 from .ssp import ScenarioError, parse_value
 
@@ -97,7 +98,7 @@ def describe(scenario):
             if variable.name not in used:
                 continue
             unit_name = unit_of(variable) or ""
-            span = _range(variable.min, variable.max)
+            span = _range(*parameter_range(variable)) if variable.type in ("Real", "Integer") else ""
             value = used[variable.name]
             text = f"{value:.6g}" if isinstance(value, float) else str(value).lower() if isinstance(value, bool) \
                 else repr(value) if isinstance(value, str) else str(value)

@@ -50,7 +50,7 @@ MAX_GAIN = 1e4
 LIMITS = {
     # eq. 6 learns tau_ilc += gamma tau_fb: where the loop tracks (T = 1) each update leaves 1 - gamma of the
     # error, so it converges only below 2. Larger gains stay allowed, to study divergence, up to 1e4, which
-    # already runs the arm away in the first update; beyond, the update only overflows.
+    # runs the arm away in the first update once the learned torque's bound is lifted; beyond, it only overflows.
     "gamma": (0.0, MAX_GAIN),
     # a joint learns with gamma * gamma_weight[i]: the same bound for the weight
     **{f"gamma_weight[{i}]": (0.0, MAX_GAIN) for i in range(1, N_JOINTS + 1)},
@@ -152,6 +152,16 @@ def _number(element, type_, attribute, default, where):
     return parse_value(type_, element.get(attribute, repr(default)), f"{where}: {attribute}")
 
 
+def parameter_range(variable):
+    """(low, high) of a parameter: its FMU's declared range within ilc-fmi's own LIMITS; None where unbounded
+    (besides MAX_MAGNITUDE, which bounds every number)."""
+    declared = [None if x is None else float(x) for x in (variable.min, variable.max)]
+    own = LIMITS.get(variable.name, (None, None))
+    low = max((x for x in (declared[0], own[0]) if x is not None), default=None)
+    high = min((x for x in (declared[1], own[1]) if x is not None), default=None)
+    return low, high
+
+
 def check_value(variables, fmu_name, name, type_, value, where):
     """Raise ScenarioError unless `value` (of SSP/FMI type `type_`) may be set on the parameter `name`:
     it exists, is a parameter, has that type, and lies in its declared range."""
@@ -167,10 +177,9 @@ def check_value(variables, fmu_name, name, type_, value, where):
     if variable.type == "Integer" and not -(2**31) <= value < 2**31:
         raise ScenarioError(f"{where}: {name!r} = {value} does not fit a 32-bit FMI Integer")
     if variable.type in ("Real", "Integer"):
-        low, high = (None if x is None else float(x) for x in (variable.min, variable.max))
-        own_low, own_high = LIMITS.get(name, (None, None))
-        low = max(x for x in (low, own_low, -MAX_MAGNITUDE) if x is not None)
-        high = min(x for x in (high, own_high, MAX_MAGNITUDE) if x is not None)
+        low, high = parameter_range(variable)
+        low = -MAX_MAGNITUDE if low is None else max(low, -MAX_MAGNITUDE)
+        high = MAX_MAGNITUDE if high is None else min(high, MAX_MAGNITUDE)
         if value < low:
             raise ScenarioError(f"{where}: {name!r} = {value} is below its minimum {low:g}")
         if value > high:

@@ -45,7 +45,7 @@ def test_show_lists_every_parameter_with_value_unit_range_and_description(full_b
     out = capsys.readouterr().out
     rows = {line.split()[0]: line for line in out.splitlines() if line.startswith("  plant.")
             or line.startswith("  controller.")}
-    assert "*0.25  1" in rows["controller.gamma"] and ">= 0" in rows["controller.gamma"]
+    assert "*0.25  1" in rows["controller.gamma"] and "[0, 10000]" in rows["controller.gamma"]
     assert "*300  N.m/rad" in rows["controller.Kp[1]"] and "Proportional gain of joint 1" in rows["controller.Kp[1]"]
     assert "[1, 100000]" in rows["plant.n_substeps"]
     assert "trials.count = 6" in out and "trials.paper_table_iii = true" in out
