@@ -384,6 +384,7 @@ def test_the_local_cluster_listens_on_the_loopback_only_and_refuses_other_client
     ("a: [\n", "not valid YAML"),
     ("a:\n" + "".join("  " * i + f"  k{i}:\n" for i in range(20)) + "  " * 21 + "v: 1\n", "nested more than 16 deep"),
     ("a.b: 1\n", "a setting's name is a word"),
+    ("a: &a {b: 1}\nc: {x: *a, y: *a}\n", "a YAML alias of a mapping"),
 ])
 def test_a_bad_dask_config_file_is_one_line(tmp_path, capsys, text, message):
     bad = tmp_path / "bad.yaml"

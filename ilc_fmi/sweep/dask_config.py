@@ -11,7 +11,8 @@ The file is what `~/.config/dask/*.yaml` holds, for example the TLS files a remo
 
 Its settings apply while the sweep runs, over Dask's own configuration; `OnDask` builds its client's
 `Security` from them. The file is read bounded and total, as every input is: a regular file of at most
-MAX_BYTES, YAML without tags (`yaml.safe_load`), a mapping at most MAX_DEPTH deep.
+MAX_BYTES, YAML without tags (`yaml.safe_load`), a mapping at most MAX_DEPTH deep whose tables are
+written out (no alias of a mapping).
 """
 
 from ..files import read_regular_file
@@ -37,11 +38,14 @@ def read_settings(path):
         raise SweepError(f"{path}: nested more than {MAX_DEPTH} deep") from None
     if not isinstance(loaded, dict):
         raise SweepError(f"{path}: not a Dask config file (a mapping of settings, such as distributed: ...)")
-    settings, tables = {}, [("", loaded, 1)]
+    settings, tables, seen = {}, [("", loaded, 1)], set()
     while tables:
         prefix, table, depth = tables.pop()
         if depth > MAX_DEPTH:
             raise SweepError(f"{path}: nested more than {MAX_DEPTH} deep")
+        if id(table) in seen:  # an alias: a few lines of them would make exponentially many settings
+            raise SweepError(f"{path}: {prefix.rstrip('.')}: a YAML alias of a mapping; write the settings out")
+        seen.add(id(table))
         for key, value in table.items():
             if not isinstance(key, str) or not key or "." in key:
                 raise SweepError(f"{path}: {prefix}{key!r}: a setting's name is a word (no dots)")
