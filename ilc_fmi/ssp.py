@@ -243,8 +243,8 @@ def parse_xml_file(path):
         raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
     try:
         tree = etree.parse(io.BytesIO(data), _PARSER)
-    except etree.XMLSyntaxError as err:
-        raise ScenarioError(f"{path}: not well-formed XML: {err}") from None
+    except etree.XMLSyntaxError as err:  # libxml's message may hold a newline
+        raise ScenarioError(f"{path}: not well-formed XML: {' '.join(str(err).split())}") from None
     if tree.docinfo.doctype:
         raise ScenarioError(f"{path}: DTDs and entities are not allowed (has {tree.docinfo.doctype[:60]})")
     return tree.getroot()

@@ -16,6 +16,7 @@ from scenario_builds import replace_text, rewrite_member
 
 from ilc_fmi.cli import main
 from ilc_fmi.results import read_summary
+from ilc_fmi.scenario import load_scenario
 from ilc_fmi.scenario_source import read_source, unchanged_since_packed
 from ilc_fmi.simulate import simulate
 from ilc_fmi.ssp import Budget, ScenarioError, extract_zip
@@ -189,6 +190,9 @@ def test_a_15_mb_xml_attribute_is_a_one_line_error(archive, tmp_path, capsys):
     huge = rewrite_member(archive, "SystemStructure.ssd",
                           replace_text('<ssd:System name="short"', '<ssd:System description="' + "x" * (15 << 20)
                                        + '" name="short"'), tmp_path / "huge.ssp")
+    with pytest.raises(ScenarioError) as err:  # libxml's own message spans two lines
+        load_scenario(huge, tmp_path / "work")
+    assert "\n" not in str(err.value) and "Buffer size limit exceeded" in str(err.value)
     line = one_line_error(capsys, ["simulate", huge, "--out", tmp_path / "out"])
     assert "huge.ssp:SystemStructure.ssd" in line and "not well-formed XML" in line, line
 
