@@ -25,6 +25,11 @@ class UserError(Exception):
     """An error a user can fix; printed as one line, without traceback."""
 
 
+def _error_line(err):
+    """An error's message as the one line the command prints (libxml's and others' may span lines)."""
+    return "ilc-fmi: error: " + " ".join(str(err).split())
+
+
 def _build(args):
     from .build import build_all, format_table_ii
 
@@ -36,7 +41,7 @@ def _build(args):
     built = build_all(Path(args.build_dir), sources, failed=failed)
     print(format_table_ii(built["reference"]))
     for err in failed:
-        print(f"ilc-fmi: error: {err}", file=sys.stderr)
+        print(_error_line(err), file=sys.stderr)
     return 1 if failed else 0
 
 
@@ -101,11 +106,16 @@ def _sweep(args):
         raise UserError(f"--workers {args.workers}: needs 0 (in this process) or more")
     if args.workers is not None and args.scheduler:
         raise UserError("--workers and --scheduler: choose one (a scheduler's cluster has its own workers)")
+    dask_config = None
+    if args.dask_config:
+        from .sweep.dask_config import read_settings
+
+        dask_config = read_settings(args.dask_config)
     sweep = load_sweep(args.sweep)
     archive = _archive(sweep.scenario_argument(), args.build_dir, echo=lambda line: print(line, file=sys.stderr))
     points = plan(sweep, archive)
     records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume)
+                        resume=args.resume, dask_config=dask_config)
     return 1 if any(r["status"] == "failed" for r in records) else 0
 
 
@@ -124,7 +134,7 @@ def _regress(args):
             outcomes.append(regress.check_case(case, artifacts, report_dir=args.report))
             print(outcomes[-1].report())
     except regress.CaseError as err:
-        print(f"ilc-fmi: error: {err}", file=sys.stderr)
+        print(_error_line(err), file=sys.stderr)
         return 2
     failed = [o.case.name for o in outcomes if not o.passed]
     print(f"{len(outcomes) - len(failed)} of {len(outcomes)} cases passed" + (f"; failed: {', '.join(failed)}"
@@ -202,7 +212,11 @@ def parser():
     sweep.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core; "
                        "0: run the points one after the other in this process, without Dask)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
-                       help="a running Dask scheduler (tcp://host:8786) whose workers have ilc-fmi installed")
+                       help="a running Dask scheduler (tcp://host:8786, tls://host:8786) whose workers have ilc-fmi "
+                       "installed; it runs whatever its clients send, so use TLS across machines (see --dask-config)")
+    sweep.add_argument("--dask-config", metavar="FILE",
+                       help="Dask settings for this sweep (YAML, as in ~/.config/dask), such as the TLS files of "
+                       "--scheduler: distributed.comm.tls.ca-file, .client.cert, .client.key")
     sweep.add_argument("--out", help="the sweep's folder (default: results/sweeps/<sweep file name>)")
     sweep.add_argument("--resume", action="store_true",
                        help="skip the points that finished with the same values and archive; continue the rest")
@@ -235,13 +249,13 @@ def main(argv=None):
         return args.run(args)
     except (UserError, ScenarioError, ReferenceError, ResultsError, TrialFailed, PlantBuildError,
             ControllerBuildError) as err:
-        print(f"ilc-fmi: error: {err}", file=sys.stderr)
+        print(_error_line(err), file=sys.stderr)
         return 1
     except BrokenPipeError:  # the reader went away (`ilc-fmi show ellipse | head`): nothing left to say
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (so that the exit's flush does not fail again)
         return 141
     except OSError as err:
-        print(f"ilc-fmi: error: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        print(_error_line(f"{err.filename or ''}: {err.strerror or err}"), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         again = " ".join(["ilc-fmi", *(argv if argv is not None else sys.argv[1:])])
