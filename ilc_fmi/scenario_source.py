@@ -19,7 +19,6 @@ The archive holds SystemStructure.ssd, both FMUs, one .ssv file per component an
 Every connection runs between two components, so that other SSP tools (libcosim) load it too.
 """
 
-import sys
 import zipfile
 from dataclasses import fields
 from pathlib import Path
@@ -50,9 +49,9 @@ from .ssp import (
 )
 from .zip_archive import content_digest, member_digests, write_zip
 
-if sys.version_info >= (3, 11):
+try:
     import tomllib
-else:  # pragma: no cover
+except ImportError:  # Python 3.10: the same parser, from PyPI
     import tomli as tomllib
 
 PLANT_FMU = "resources/iiwa14.fmu"

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
 from fmi_hosts import build_host, host_tool, wine, zig
 from fmpy import extract, read_csv, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
@@ -26,6 +25,7 @@ from ilc_fmi.controller.native_build import build_native_controller_fmu
 from ilc_fmi.fmu_log import fmu_log
 from ilc_fmi.reference_file import Reference, read_reference, write_reference
 from ilc_fmi.robot.parameters import PARAMETERS, parameter_vector
+from ilc_fmi.scenario_source import read_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 TAU_TOLERANCE = 1e-9  # N.m
@@ -121,7 +121,7 @@ def _run_trial(fmu, ref, settings, step):
 
 def _ellipse_settings():
     """The [controller] settings of scenarios/ellipse.toml, as FMU start values."""
-    scenario = tomllib.loads((ROOT / "scenarios" / "ellipse.toml").read_text())["controller"]
+    scenario = read_toml(ROOT / "scenarios" / "ellipse.toml", 1 << 20)["controller"]
     p = parameter_vector(scenario["nominal_set"])
     settings = {f"nominal.{parameter.name}": float(value) for parameter, value in zip(PARAMETERS, p)}
     for stem in ("Kp", "Kd"):

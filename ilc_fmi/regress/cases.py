@@ -31,15 +31,14 @@ The reference of `cases/<name>.toml` is `references/<name>.csv` beside the cases
 """
 
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
+try:
     import tomllib
-else:  # pragma: no cover
+except ImportError:  # Python 3.10: the same parser, from PyPI
     import tomli as tomllib
 
 KINDS = ("plant_cs", "plant_me", "controller", "closed_loop")
