@@ -179,7 +179,9 @@ def parser():
                               "joint's error passes {:g} deg.".format(*_divergence_limits()))
     simulate.add_argument("scenario", help=scenario_help)
     simulate.add_argument("--trials", type=int, help="number of trials (default: the scenario's)")
-    simulate.add_argument("--out", help="results folder (default: results/<scenario file name>)")
+    simulate.add_argument("--out", help="results folder (default: results/<scenario file name>, and with --set "
+                          "results/<scenario file name>-<values set>, e.g. results/ellipse-gamma=0.8, so that a "
+                          "variant never replaces the baseline; names past 40 characters end in a digest)")
     simulate.add_argument("--resume", action="store_true",
                           help="continue an interrupted run from its last complete trial")
     simulate.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)

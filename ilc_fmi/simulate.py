@@ -2,6 +2,7 @@
 
 import hashlib
 import json
+import re
 import sys
 import tempfile
 import time as clock
@@ -68,12 +69,36 @@ def _tool_path(q):
     return np.array(pose.map(len(q))(q.T)[0]).T
 
 
-def default_results_folder(archive):
-    """results/<archive's file name without .ssp>: a scenario is its file, not the name inside it."""
+def default_results_folder(archive, applied=None):
+    """results/<archive's file name without .ssp>: a scenario is its file, not the name inside it. With values
+    set over the archive's, results/<name>-<values set>, so that a variant never replaces the baseline."""
     stem = Path(archive).stem
     if not IDENTIFIER.fullmatch(stem):
         raise results.ResultsError(f"{archive}: cannot name a results folder after {stem!r}; give one with --out")
-    return Path("results") / stem
+    return Path("results") / (f"{stem}-{variant_name(applied)}" if applied else stem)
+
+
+VARIANT_NAME_MAX = 40
+
+
+def variant_name(applied):
+    """A folder name for the values set ({name: typed value}): readable (`gamma=0.8`, `Kp2=500`, joined by
+    `-` in name order), bounded (past VARIANT_NAME_MAX characters, cut and ended by a digest of all values
+    set) and deterministic (the same values give the same name, whatever their order on the command line)."""
+    keys = {name: name.partition(".")[2] for name in applied}
+    parts = []
+    for name in sorted(applied):
+        key = keys[name] if list(keys.values()).count(keys[name]) == 1 else name
+        value = applied[name]
+        text = str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else \
+            str(value)
+        parts.append(re.sub(r"[^A-Za-z0-9._=+-]", "", f"{key.replace('[', '').replace(']', '')}={text}"))
+    name = "-".join(parts)
+    if len(name) <= VARIANT_NAME_MAX:
+        return name
+    digest = hashlib.sha256(json.dumps(applied, sort_keys=True).encode()).hexdigest()[:8]
+    head = name[:VARIANT_NAME_MAX - 9]
+    return f"{head.rsplit('-', 1)[0] if '-' in head else head}-{digest}"
 
 
 def _differences(summary, scenario, parameters):
@@ -161,7 +186,11 @@ def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=
         options = _Options(count=trials if trials is not None else scenario.trials.count, resume=resume,
                            chosen=out is not None, compact=compact, plots=plots, echo=echo,
                            progress=progress or Progress(), warn=warn)
-        out = Path(out) if out is not None else default_results_folder(archive)
+        if out is None:
+            out = default_results_folder(archive, applied)
+            if applied:
+                echo(f"results go to {out} (named for the values set; --out chooses another folder)")
+        out = Path(out)
         with results.RunFolder(out) as folder:
             return _run(scenario, applied, reference, reference_path, folder, options)
 

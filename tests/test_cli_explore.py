@@ -115,6 +115,29 @@ def test_resume_compares_the_values_set_too(make_short_archive, tmp_path):
     assert [t["trial"] for t in resumed["trials"]] == [0, 1]
 
 
+def test_a_variant_goes_to_a_folder_named_for_its_values_beside_the_baseline(make_short_archive, tmp_path,
+                                                                              monkeypatch, capsys):
+    archive = alone(make_short_archive(), tmp_path / "alone")
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", str(archive), "--trials", "1"]) == 0
+    baseline = tmp_path / "results" / archive.stem
+    before = (baseline / "summary.json").read_bytes()
+    capsys.readouterr()
+    assert main(["simulate", str(archive), "--trials", "1", "--set", "controller.gamma=0.8",
+                 "--set", "controller.Kp[2]=500"]) == 0
+    variant = tmp_path / "results" / f"{archive.stem}-Kp2=500.0-gamma=0.8"
+    assert f"results go to {variant.relative_to(tmp_path)}" in capsys.readouterr().out
+    assert results.read_summary(variant)["overrides"] == {"controller.gamma": 0.8, "controller.Kp[2]": 500.0}
+    assert (baseline / "summary.json").read_bytes() == before
+    # The same values in another order: the same folder; many values: a bounded name, told apart by a digest.
+    assert simulate_module.default_results_folder(archive, {"controller.Kp[2]": 500.0, "controller.gamma": 0.8}) \
+        == variant.relative_to(tmp_path)
+    many = {f"controller.Kp[{i}]": 400.0 + i for i in range(1, 8)}
+    name = simulate_module.variant_name(many)
+    assert len(name) <= simulate_module.VARIANT_NAME_MAX and name.startswith("Kp1=401.0-Kp2=402.0-")
+    assert name != simulate_module.variant_name({**many, "controller.Kp[7]": 0.0})
+
+
 def test_simulate_takes_a_source_or_a_name_and_packs_it(full_build, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "mine.toml").write_text(SHORT_SOURCE.replace('name = "short"', 'name = "mine"'))

@@ -20,6 +20,11 @@ def run(command, **kwargs):
     return done
 
 
+def site_packages():
+    """The folders this interpreter imports installed packages from, venv or not."""
+    return [p for p in sys.path if Path(p).name in ("site-packages", "dist-packages") and Path(p).is_dir()]
+
+
 @pytest.mark.skipif(CHECKOUT is None, reason="builds the wheel from a source checkout")
 def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty_folder(tmp_path):
     started = time.perf_counter()
@@ -33,14 +38,19 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
     shipped |= {f"ilc_fmi/_data/scenarios/{p.name}" for p in (CHECKOUT / "scenarios").glob("*.toml")}
     assert shipped <= names, sorted(shipped - names)
 
-    # A fresh venv; the dependencies come from this interpreter's site-packages (no download), ilc-fmi from the wheel.
+    # A fresh venv; ilc-fmi from the wheel, the dependencies from this interpreter's site-packages (no download).
+    # Not --system-site-packages: when this interpreter is itself a venv, that would give the base interpreter's.
     venv = tmp_path / "venv"
-    run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)])
+    clean = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    run([sys.executable, "-m", "venv", str(venv)])
     python = venv / "bin" / "python"
-    run([str(python), "-m", "pip", "install", "--no-deps", "-q", str(wheel)])
+    venv_site = Path(run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                         env=clean).stdout.strip())
+    (venv_site / "dependencies.pth").write_text("".join(f"{p}\n" for p in site_packages()))
+    run([str(python), "-m", "pip", "install", "--no-deps", "-q", str(wheel)], env=clean)
     installed_at = time.perf_counter()
     site = Path(run([str(python), "-c", "import ilc_fmi, pathlib; print(pathlib.Path(ilc_fmi.__file__).parent)"],
-                    cwd=tmp_path).stdout.strip())
+                    cwd=tmp_path, env=clean).stdout.strip())
     assert site.is_relative_to(venv), site  # the wheel's copy, not this checkout
     before = sorted(p.relative_to(site).as_posix() for p in site.rglob("*"))
 
@@ -49,7 +59,7 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
     cache = tmp_path / "cache"
     # The user's cache is a fresh folder; zig's and the compiled libraries' caches stay shared with the suite,
     # so that the test does not rebuild the Windows C runtime.
-    env = dict(os.environ, XDG_CACHE_HOME=str(cache), ILC_FMI_CACHE=str(toolchain.default_cache_dir()),
+    env = dict(clean, XDG_CACHE_HOME=str(cache), ILC_FMI_CACHE=str(toolchain.default_cache_dir()),
                ZIG_GLOBAL_CACHE_DIR=os.environ.get("ZIG_GLOBAL_CACHE_DIR") or str(
                    Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "zig"))
     env.pop("ILC_FMI_BUILD_DIR", None)
@@ -66,3 +76,26 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
     print(f"\nwheel {wheel.stat().st_size // 1024} KiB, {len(names)} files; built and installed in "
           f"{installed_at - started:.1f} s; first trial of ellipse from an empty folder "
           f"{time.perf_counter() - installed_at:.1f} s")
+
+
+OTHER_PYTHONS = os.environ.get("ILC_FMI_TEST_PYTHONS", "").split()
+
+
+@pytest.mark.skipif(CHECKOUT is None, reason="builds the wheel from a source checkout")
+@pytest.mark.skipif(not OTHER_PYTHONS, reason="set ILC_FMI_TEST_PYTHONS to the interpreters to try (minutes each)")
+@pytest.mark.parametrize("python", OTHER_PYTHONS or ["none"])
+def test_the_wheel_installs_with_its_dependencies_and_runs_ellipse_under_another_python(python, tmp_path):
+    """What a user of that Python does: a fresh venv, pip install the wheel (dependencies from the index,
+    with their markers), one trial of ellipse from an empty folder."""
+    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "dist"), str(CHECKOUT)])
+    wheel = next((tmp_path / "dist").glob("ilc_fmi-*.whl"))
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "ILC_FMI_BUILD_DIR")}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    venv = tmp_path / "venv"
+    run([python, "-m", "venv", str(venv)])
+    run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", str(wheel)], env=env)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    done = run([str(venv / "bin" / "ilc-fmi"), "simulate", "ellipse", "--trials", "1"], cwd=empty, env=env)
+    assert "trial 0: max |e|" in done.stdout
+    assert (empty / "results" / "ellipse" / "summary.json").is_file()
