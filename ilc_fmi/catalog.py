@@ -2,12 +2,13 @@
 
 A scenario is named on the command line by a path (`scenarios/ellipse.ssp`, `mine.toml`) or by
 a name: `mine` is `./mine.toml` or `./mine.ssp` when one is there, else the shipped
-`scenarios/mine.toml`.
+`scenarios/mine.toml`. Sweep files are named the same way: `gamma_kp` is `./gamma_kp.toml` when
+there, else the shipped `sweeps/gamma_kp.toml`.
 """
 
 from pathlib import Path
 
-from .locations import SCENARIO_DIR
+from .locations import SCENARIO_DIR, SWEEP_DIR
 from .overrides import SET_BY_THE_MASTER
 from .scenario_source import read_source, unit_of
 from .ssp import ScenarioError, parse_value
@@ -115,3 +116,24 @@ def _range(low, high):
     if low is not None and high is not None:
         return f"[{low}, {high}]"
     return f">= {low}" if low is not None else f"<= {high}" if high is not None else ""
+
+
+def find_sweep(argument):
+    """The sweep file that `argument` names: a path, or the name of ./NAME.toml or of a shipped sweep."""
+    path = Path(argument)
+    if path.suffix or len(path.parts) != 1:
+        return path
+    for candidate in (Path(f"{argument}.toml"), SWEEP_DIR / f"{argument}.toml"):
+        if candidate.is_file():
+            return candidate
+    names = ", ".join(name for name, _ in sweep_listing()) or "none"
+    raise ScenarioError(f"{argument}: no such sweep here or among the shipped ones ({names})")
+
+
+def sweep_listing():
+    """(name, the question it asks: its first comment line) of each shipped sweep."""
+    rows = []
+    for path in sorted(SWEEP_DIR.glob("*.toml")):
+        first = next((line for line in path.read_text(encoding="utf-8").splitlines() if line.strip()), "")
+        rows.append((path.stem, first.lstrip("#").strip() if first.startswith("#") else ""))
+    return rows

@@ -13,12 +13,13 @@ Iterative learning control of a KUKA LBR iiwa 14 as an FMI co-simulation.
   ilc-fmi show ellipse                     every parameter and trial setting of a scenario
   ilc-fmi simulate scenarios/ellipse.ssp   run the trials, print Table III beside the paper's
   ilc-fmi simulate ellipse --set controller.gamma=0.5   the same with a value changed
-  ilc-fmi sweep sweeps/gamma_kp.toml       run a parameter study on every core (or a Dask cluster)
+  ilc-fmi sweep gamma_kp                   run a shipped parameter study on every core (or a Dask cluster)
+  ilc-fmi sweeps                           list the shipped sweeps
   ilc-fmi regress                          compare FMU outputs with the committed references
 
 Every command has --help.
 """
-DIVERGED = 3  # exit status of `simulate --fail-on-divergence` when the run diverged
+DIVERGED = 3  # exit status of `simulate` and `sweep --fail-on-divergence` when a run diverged
 
 
 class UserError(Exception):
@@ -101,12 +102,25 @@ def _sweep(args):
         raise UserError(f"--workers {args.workers}: needs 0 (in this process) or more")
     if args.workers is not None and args.scheduler:
         raise UserError("--workers and --scheduler: choose one (a scheduler's cluster has its own workers)")
-    sweep = load_sweep(args.sweep)
+    from .catalog import find_sweep
+
+    sweep = load_sweep(find_sweep(args.sweep))
     archive = _archive(sweep.scenario_argument(), args.build_dir, echo=lambda line: print(line, file=sys.stderr))
     points = plan(sweep, archive)
     records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume)
-    return 1 if any(r["status"] == "failed" for r in records) else 0
+    if any(r["status"] == "failed" for r in records):
+        return 1
+    return DIVERGED if args.fail_on_divergence and any(r["status"] == "diverged" for r in records) else 0
+
+
+def _sweeps(args):
+    from . import catalog
+
+    rows = catalog.sweep_listing()
+    width = max((len(name) for name, _ in rows), default=4)
+    print("\n".join([f"{'name':<{width}}  question"] + [f"{name:<{width}}  {text}" for name, text in rows]))
+    return 0
 
 
 def _regress(args):
@@ -200,7 +214,8 @@ def parser():
                            "(a row per point) and plots. Runs on a Dask LocalCluster, one single-threaded worker "
                            "process per core, or on the cluster at --scheduler. A point that fails is recorded "
                            "and the others go on (exit status 1 when any failed).")
-    sweep.add_argument("sweep", help="the sweep file (TOML; see README, Sweeps)")
+    sweep.add_argument("sweep", help="the sweep file (TOML; see README, Sweeps), or a name: ./NAME.toml if there, "
+                       "else a shipped sweep (ilc-fmi sweeps lists them)")
     sweep.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core; "
                        "0: run the points one after the other in this process, without Dask)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
@@ -208,7 +223,14 @@ def parser():
     sweep.add_argument("--out", help="the sweep's folder (default: results/sweeps/<sweep file name>)")
     sweep.add_argument("--resume", action="store_true",
                        help="skip the points that finished with the same values and archive; continue the rest")
+    sweep.add_argument("--fail-on-divergence", action="store_true",
+                       help=f"exit with status {DIVERGED} when a point looks divergent (as simulate's)")
     sweep.set_defaults(run=_sweep)
+
+    sweeps = sub.add_parser("sweeps", help="list the shipped sweeps",
+                            description="List the example sweeps shipped with ilc-fmi, by name and the question "
+                            "each asks; ilc-fmi sweep NAME runs one.")
+    sweeps.set_defaults(run=_sweeps)
 
     regress = sub.add_parser("regress", parents=[common], help="compare FMU outputs with the committed references",
                              description="Run regression cases (regression/cases/*.toml: the plant alone in CS and "

@@ -1,6 +1,7 @@
 """Where ilc-fmi finds what it ships (C sources, scenario sources, regression cases) and where it builds.
 
-From a source checkout (the package beside `pyproject.toml` and `fmu_src/`) these are the
+From a source checkout (the package beside `pyproject.toml` and `fmu_src/`) these (and the example
+sweeps) are the
 checkout's own folders and the build goes to `<checkout>/build`, as a developer expects. From an
 installed wheel they are the copies packed into the package (`ilc_fmi/_data/...`, see
 pyproject.toml) and the build goes to a per-user cache, never into site-packages:
@@ -20,6 +21,7 @@ CHECKOUT = _ROOT if (_ROOT / "pyproject.toml").is_file() and (_ROOT / "fmu_src")
 DATA = CHECKOUT or PACKAGE / "_data"
 FMU_SRC = DATA / "fmu_src"
 SCENARIO_DIR = DATA / "scenarios"
+SWEEP_DIR = DATA / "sweeps"
 REGRESSION_DIR = DATA / "regression"
 
 

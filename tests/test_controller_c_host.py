@@ -6,6 +6,7 @@ beside the repository; without it these tests are skipped.
 
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -104,7 +105,11 @@ def test_missing_module_names_the_module_and_the_python(controller_fmu, input_fi
         if entry.name != "site-packages":
             (bare / entry.name).symlink_to(entry)
     prefix = tmp_path / "bare"
-    setup = f"export PYTHONHOME={prefix}\nunset PYTHONPATH"
+    # Nor a venv on PATH (an activated one): the embedded Python finds the pyvenv.cfg beside a `python3` on PATH
+    # and takes that venv's packages, PYTHONHOME or not.
+    path = os.pathsep.join(d for d in os.environ.get("PATH", "").split(os.pathsep)
+                           if d and not (Path(d).parent / "pyvenv.cfg").is_file())
+    setup = f"export PYTHONHOME={prefix}\nunset PYTHONPATH\nexport PATH={shlex.quote(path)}"
     args = ["--interface-type", "cs", "--input-file", str(input_file), "--logging-on", str(controller_fmu)]
     done = in_c_host(args, tmp_path, setup)
     assert done.returncode != 0

@@ -35,7 +35,8 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
     assert package_files <= names, sorted(package_files - names)
     shipped = {f"ilc_fmi/_data/{p.relative_to(CHECKOUT).as_posix()}" for folder in ("fmu_src", "regression")
                for p in (CHECKOUT / folder).rglob("*") if p.is_file()}
-    shipped |= {f"ilc_fmi/_data/scenarios/{p.name}" for p in (CHECKOUT / "scenarios").glob("*.toml")}
+    shipped |= {f"ilc_fmi/_data/{folder}/{p.name}" for folder in ("scenarios", "sweeps")
+                for p in (CHECKOUT / folder).glob("*.toml")}
     assert shipped <= names, sorted(shipped - names)
 
     # A fresh venv; ilc-fmi from the wheel, the dependencies from this interpreter's site-packages (no download).
@@ -70,6 +71,12 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
     assert (built / "iiwa14.fmu").is_file() and (built / "scenarios" / "ellipse.ssp").is_file()
     done = run([str(venv / "bin" / "ilc-fmi"), "regress", "plant_cs_torques"], cwd=empty, env=env)
     assert "1 of 1 cases passed" in done.stdout  # the shipped case and its reference, from the wheel
+    done = run([str(venv / "bin" / "ilc-fmi"), "sweeps"], cwd=empty, env=env)
+    assert [line.split()[0] for line in done.stdout.splitlines()[1:]] == sorted(
+        p.stem for p in (CHECKOUT / "sweeps").glob("*.toml"))
+    found = run([str(python), "-c", "from ilc_fmi.catalog import find_sweep; print(find_sweep('gamma_kp'))"],
+                cwd=empty, env=env).stdout.strip()
+    assert Path(found).is_relative_to(site) and Path(found).is_file()  # the wheel's copy, by name
     assert sorted(p.relative_to(site).as_posix() for p in site.rglob("*") if "__pycache__" not in p.parts) == \
         [p for p in before if "__pycache__" not in p]
     assert sorted(p.name for p in empty.iterdir()) == ["results"]

@@ -3,6 +3,7 @@ here, equal to `simulate` of each point; failures, a dying worker, resume after 
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -13,7 +14,10 @@ from pathlib import Path
 import pytest
 
 from ilc_fmi import results
-from ilc_fmi.cli import main
+from ilc_fmi import simulate as simulate_module
+from ilc_fmi.catalog import find_sweep
+from ilc_fmi.cli import DIVERGED, main
+from ilc_fmi.locations import SWEEP_DIR
 from ilc_fmi.simulate import simulate
 from ilc_fmi.sweep import SweepError, load_sweep, plan, run_sweep
 from ilc_fmi.sweep.table import read_table
@@ -250,3 +254,34 @@ def test_unknown_scenario_and_bad_toml(tmp_path, capsys):
     path.write_text("scenario = \n")
     with pytest.raises(SweepError, match=f"{path}: not valid TOML"):
         load_sweep(path)
+
+
+def test_a_diverged_point_can_fail_the_sweep_and_each_line_gives_the_points_own_time(archive, tmp_path,
+                                                                                      monkeypatch, capsys):
+    path = sweep_file(tmp_path, archive, 'trials = 1\n[grid]\n"plant.payload_mass" = [0.0, 1.0]\n')
+    monkeypatch.setattr(simulate_module, "DIVERGENCE_BOUND_DEG", 1e-6)  # any error counts as runaway here
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "a")]) == 0
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "b"), "--fail-on-divergence"]) \
+        == DIVERGED
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[")]
+    records = json.loads((tmp_path / "b" / "sweep.json").read_text())["points"]
+    assert [r["status"] for r in records] == ["diverged", "diverged"]
+    shown = [re.search(r"\[([0-9.]+) s\]$", line).group(1) for line in lines]
+    assert shown == [f"{r['seconds']:.1f}" for r in records]  # each point's run, not the time since the start
+
+
+def test_shipped_sweeps_resolve_by_name_and_a_local_file_comes_first(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert find_sweep("gamma_kp") == SWEEP_DIR / "gamma_kp.toml"
+    assert load_sweep(find_sweep("gamma_kp")).axis_names() == ["controller.gamma", "scale(controller.Kp)"]
+    (tmp_path / "gamma_kp.toml").write_text('scenario = "ellipse"\n')
+    assert find_sweep("gamma_kp") == Path("gamma_kp.toml")
+    assert main(["sweeps"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    assert listed[0].split() == ["name", "question"]
+    assert [line.split()[0] for line in listed[1:]] == ["gamma_kp", "seeds_payload"]
+    assert "Which learning gain and which PD stiffness" in listed[1]
+    assert main(["sweep", "nosuch", "--workers", "0"]) == 1
+    err = capsys.readouterr().err
+    assert err == "ilc-fmi: error: nosuch: no such sweep here or among the shipped ones (gamma_kp, seeds_payload)\n"

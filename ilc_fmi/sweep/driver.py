@@ -77,7 +77,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
          + (f", {skipped} finished before" if skipped else "") + f"; results: {out}")
     by_folder = {record["point"]: record for record in records}
     engine = Serial() if workers == 0 else OnDask(workers, scheduler)
-    started = written = time.perf_counter()
+    written = time.perf_counter()
     with engine:
         if jobs and engine.dashboard:
             echo(f"dashboard: {engine.dashboard}")
@@ -93,7 +93,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
             if n == len(jobs) or time.perf_counter() - written >= WRITE_INTERVAL:
                 _write(out, state, sweep)
                 written = time.perf_counter()
-            echo(_progress_line(n, len(jobs), record, started))
+            echo(_progress_line(n, len(jobs), record))
     failed = sum(r["status"] == "failed" for r in records)
     diverged = sum(r["status"] == "diverged" for r in records)
     if plot and any(r["trials"] for r in records):
@@ -106,10 +106,11 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
     return records
 
 
-def _progress_line(n, total, record, started):
+def _progress_line(n, total, record):
+    """One finished point; [s] is its own run time, as a trial's in `simulate`."""
     values = ", ".join(f"{name}={_short(value)}" for name, value in record["values"].items())
     head = f"[{n}/{total}] {record['point']} {values}: "
-    elapsed = f" [{time.perf_counter() - started:.1f} s]"
+    elapsed = f" [{record['seconds']:.1f} s]" if record.get("seconds") is not None else ""
     if record["status"] == "failed":
         return head + f"failed: {record['message']}" + elapsed
     final = record["trials"][-1]["rms_all_deg"] if record["trials"] else float("nan")
