@@ -131,9 +131,14 @@ def find_sweep(argument):
 
 
 def sweep_listing():
-    """(name, the question it asks: its first comment line) of each shipped sweep."""
+    """(name, the question it asks: its opening comment, up to the first indented comment line) of each
+    shipped sweep."""
     rows = []
     for path in sorted(SWEEP_DIR.glob("*.toml")):
-        first = next((line for line in path.read_text(encoding="utf-8").splitlines() if line.strip()), "")
-        rows.append((path.stem, first.lstrip("#").strip() if first.startswith("#") else ""))
+        question = []
+        for line in path.read_text(encoding="utf-8").splitlines():
+            if not line.startswith("# ") or line.startswith("#  "):
+                break
+            question.append(line[2:].strip())
+        rows.append((path.stem, " ".join(question)))
     return rows
