@@ -6,12 +6,16 @@ a name: `mine` is `./mine.toml` or `./mine.ssp` when one is there, else the ship
 there, else the shipped `sweeps/gamma_kp.toml`.
 """
 
+import fnmatch
+import json
+import re
 from pathlib import Path
 
 from .locations import SCENARIO_DIR, SWEEP_DIR
-from .overrides import SET_BY_THE_MASTER
+from .overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
 from .scenario_source import read_source, unit_of
 from .ssp import ScenarioError, parse_value
+from .suggest import did_you_mean
 
 SUFFIXES = (".toml", ".ssp")
 
@@ -81,38 +85,103 @@ def parameters_used(unit):
     return values
 
 
-def describe(scenario):
-    """The trial settings and every parameter of both components: value, unit, range, description."""
-    settings = scenario.trials
-    lines = [f"scenario {scenario.archive.stem} ({scenario.archive}); system {scenario.name!r}",
-             f"  {scenario.system.description}" if scenario.system.description else None,
-             "trials (set with --set trials.NAME=VALUE):",
-             f"  trials.count = {settings.count}   trials.seed = {settings.seed}   trials.floor = "
-             f"{str(settings.floor).lower()}   trials.stop_max_error_deg = {settings.stop_max_error_deg:g}   "
-             f"trials.paper_table_iii = {str(settings.paper_table_iii).lower()}",
-             f"  communication step {settings.step_size:g} s, stop time {scenario.system.stop_time:g} s"]
+VECTOR_ELEMENT = re.compile(r"(.+)\[(\d+)\]")
+
+
+def parameter_rows(scenario):
+    """The trial settings and every parameter of both components, a vector's elements as one row: dicts of
+    name, value (a list for a vector), unit, min, max, description and whether the scenario sets it."""
+    rows = [{"name": f"trials.{name}", "value": value, "unit": "", "min": None, "max": None, "description": "",
+             "set": True} for name, value in _trial_settings(scenario.trials).items()]
     for role, unit in scenario.units.items():
         used = parameters_used(unit)
-        rows = []
+        vectors = {}
         for variable in unit.model_description.modelVariables:
             if variable.name not in used:
                 continue
-            unit_name = unit_of(variable) or ""
-            span = _range(variable.min, variable.max)
-            value = used[variable.name]
-            text = f"{value:.6g}" if isinstance(value, float) else str(value).lower() if isinstance(value, bool) \
-                else repr(value) if isinstance(value, str) else str(value)
-            mark = "*" if variable.name in unit.parameters else " "
-            rows.append((f"{role}.{variable.name}", mark + text, unit_name, span, variable.description or ""))
-        widths = [max(len(r[i]) for r in rows) for i in range(4)]
-        lines.append(f"{role} ({unit.fmu.name}, {len(rows)} parameters; * = set by the scenario):")
-        lines += [f"  {n:<{widths[0]}}  {v:>{widths[1]}}  {u:<{widths[2]}}  {s:<{widths[3]}}  {d}"
-                  for n, v, u, s, d in rows]
+            value, element = used[variable.name], VECTOR_ELEMENT.fullmatch(variable.name)
+            if element and (element.group(1) in vectors or element.group(2) == "1"):
+                row = vectors.get(element.group(1))
+                if row is not None and len(row["value"]) == int(element.group(2)) - 1:
+                    row["value"].append(value)
+                    row["set"] = row["set"] or variable.name in unit.parameters
+                    continue
+            row = {"name": f"{role}.{variable.name}", "value": value, "unit": unit_of(variable) or "",
+                   "min": _number(variable.min), "max": _number(variable.max),
+                   "description": variable.description or "", "set": variable.name in unit.parameters}
+            if element and element.group(2) == "1":
+                vectors[element.group(1)] = row
+                row.update(name=f"{role}.{element.group(1)}", value=[value],
+                           description=re.sub(r"\b(joint|link) 1\b", r"\1 i", row["description"]))
+            rows.append(row)
+    return rows
+
+
+def matching(rows, pattern):
+    """The rows whose name matches the glob `pattern`, with or without its `plant.`/`controller.`/`trials.`;
+    a pattern that matches none raises ScenarioError naming the closest names."""
+    if pattern is None:
+        return rows
+    chosen = [r for r in rows if fnmatch.fnmatchcase(r["name"], pattern)
+              or fnmatch.fnmatchcase(r["name"].partition(".")[2], pattern)]
+    if not chosen:
+        hint = did_you_mean(pattern, [r["name"] for r in rows])
+        raise ScenarioError(f"{pattern}: no setting or parameter matches{hint}")
+    return chosen
+
+
+def describe(scenario, pattern=None):
+    """The trial settings and the parameters of both components (those matching `pattern`, a glob), a vector
+    on one line: value, unit, range, description."""
+    rows = matching(parameter_rows(scenario), pattern)
+    lines = [f"scenario {scenario.archive.stem} ({scenario.archive}); system {scenario.name!r}",
+             f"  {scenario.system.description}" if scenario.system.description and pattern is None else None,
+             f"  communication step {scenario.trials.step_size:g} s, stop time {scenario.system.stop_time:g} s"]
+    for role in ("trials", *scenario.units):
+        chosen = [r for r in rows if r["name"].startswith(role + ".")]
+        if not chosen:
+            continue
+        if role == "trials":
+            lines.append("trials (set with --set trials.NAME=VALUE):")
+            lines.append("  " + "   ".join(f"{r['name']} = {_text(r['value'])}" for r in chosen))
+            continue
+        table = [(r["name"], ("*" if r["set"] else " ") + _text(r["value"]), r["unit"], _range(r["min"], r["max"]),
+                  r["description"]) for r in chosen]
+        widths = [max(len(t[i]) for t in table) for i in range(4)]
+        unit = scenario.units[role]
+        lines.append(f"{role} ({unit.fmu.name}, {len(chosen)} {'matching ' if pattern else ''}parameters, a vector "
+                     "on one line; * = set by the scenario):")
+        lines += [f"  {n:<{widths[0]}}  {v:<{widths[1]}}  {u:<{widths[2]}}  {s:<{widths[3]}}  {d}".rstrip()
+                  for n, v, u, s, d in table]
     return "\n".join(line for line in lines if line is not None)
 
 
+def describe_json(scenario, pattern=None):
+    """What `describe` shows, as JSON: {"scenario", "archive", "system", "parameters": {name: row}}."""
+    rows = matching(parameter_rows(scenario), pattern)
+    return json.dumps({"scenario": scenario.archive.stem, "archive": str(scenario.archive), "system": scenario.name,
+                       "step_size": scenario.trials.step_size, "stop_time": scenario.system.stop_time,
+                       "parameters": {r["name"]: {k: v for k, v in r.items() if k != "name"} for r in rows}},
+                      indent=1)
+
+
+def _trial_settings(settings):
+    return {name: getattr(settings, name) for name in SETTABLE_TRIAL_SETTINGS}
+
+
+def _text(value):
+    if isinstance(value, list):
+        return "[" + ", ".join(_text(v) for v in value) + "]"
+    return f"{value:.6g}" if isinstance(value, float) else str(value).lower() if isinstance(value, bool) \
+        else repr(value) if isinstance(value, str) else str(value)
+
+
+def _number(text):
+    return None if text is None else float(text)
+
+
 def _range(low, high):
-    low, high = (None if x is None else f"{float(x):g}" for x in (low, high))
+    low, high = (None if x is None else f"{x:g}" for x in (low, high))
     if low is not None and high is not None:
         return f"[{low}, {high}]"
     return f">= {low}" if low is not None else f"<= {high}" if high is not None else ""

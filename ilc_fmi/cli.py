@@ -11,6 +11,7 @@ Iterative learning control of a KUKA LBR iiwa 14 as an FMI co-simulation.
   ilc-fmi build                            make the reference, both FMUs and the scenario archives
   ilc-fmi scenarios                        list the shipped scenarios and those in this folder
   ilc-fmi show ellipse                     every parameter and trial setting of a scenario
+  ilc-fmi show ellipse 'gamma*'            only the names that match
   ilc-fmi simulate scenarios/ellipse.ssp   run the trials, print Table III beside the paper's
   ilc-fmi simulate ellipse --set controller.gamma=0.5   the same with a value changed
   ilc-fmi sweep gamma_kp                   run a shipped parameter study on every core (or a Dask cluster)
@@ -76,7 +77,7 @@ def _show(args):
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-show-") as work:
         scenario = load_scenario(archive, work)
         apply_overrides(scenario, parse_overrides(args.set))
-        print(catalog.describe(scenario))
+        print((catalog.describe_json if args.json else catalog.describe)(scenario, args.pattern))
     return 0
 
 
@@ -176,10 +177,15 @@ def parser():
     scenarios.set_defaults(run=_scenarios)
 
     show = sub.add_parser("show", parents=[common], help="list a scenario's parameters and trial settings",
-                          description="List the trial settings and every parameter of both FMUs of a scenario: "
-                          "the value it runs with (* where the scenario sets it), unit, range and description. "
-                          "These are the names --set takes.")
+                          description="List the trial settings and every parameter of both FMUs of a scenario, "
+                          "a vector on one line: the value it runs with (* where the scenario sets it), unit, "
+                          "range and description. These are the names --set takes (a vector's element as "
+                          "NAME[i]). A pattern that matches nothing names the closest names.")
     show.add_argument("scenario", help=scenario_help)
+    show.add_argument("pattern", nargs="?", help="only the names matching this glob, with or without their "
+                      "plant./controller./trials. (gamma, 'K*', 'plant.payload_*')")
+    show.add_argument("--json", action="store_true", help="as JSON: {name: {value, unit, min, max, description, "
+                      "set}}, a vector's value as a list")
     show.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
     show.set_defaults(run=_show)
 

@@ -9,6 +9,7 @@ the master sets for each trial (`trial`, the reference and the learning memories
 
 from .scenario import check_value
 from .ssp import ScenarioError, parse_value
+from .suggest import did_you_mean
 
 SET_BY_THE_MASTER = {"trial", "reference", "memory_in", "memory_out"}
 SETTABLE_TRIAL_SETTINGS = ("count", "seed", "stop_max_error_deg", "floor", "paper_table_iii")
@@ -43,7 +44,9 @@ def apply_overrides(scenario, overrides):
         for element, element_text in _elements(unit, key, text, where):
             variable = unit.variables.get(element)
             if variable is None:
-                raise ScenarioError(f"{where}: {unit.fmu.name} has no parameter {element!r} (see ilc-fmi show)")
+                settable = [n for n, v in unit.variables.items() if v.causality == "parameter"]
+                hint = did_you_mean(element, settable) or " (see ilc-fmi show)"
+                raise ScenarioError(f"{where}: {unit.fmu.name} has no parameter {element!r}{hint}")
             value = parse_value(variable.type, element_text, where)
             check_value(unit.variables, unit.fmu.name, element, variable.type, value, where)
             unit.parameters[element] = value

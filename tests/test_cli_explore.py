@@ -2,6 +2,7 @@
 and output that tells the truth (trial counts, small numbers, divergence, Table III only where it belongs)."""
 
 import io
+import json
 import shutil
 
 import numpy as np
@@ -11,7 +12,7 @@ from scenario_builds import SHORT_SOURCE
 from ilc_fmi import results
 from ilc_fmi import simulate as simulate_module
 from ilc_fmi.cli import DIVERGED, main
-from ilc_fmi.overrides import SET_BY_THE_MASTER
+from ilc_fmi.overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
 from ilc_fmi.report import convergence_table, number
 from ilc_fmi.results import ResultsError
 from ilc_fmi.simulate import Progress, divergence, simulate
@@ -45,17 +46,49 @@ def test_show_lists_every_parameter_with_value_unit_range_and_description(full_b
     out = capsys.readouterr().out
     rows = {line.split()[0]: line for line in out.splitlines() if line.startswith("  plant.")
             or line.startswith("  controller.")}
-    assert "*0.25  1" in rows["controller.gamma"] and ">= 0" in rows["controller.gamma"]
-    assert "*300  N.m/rad" in rows["controller.Kp[1]"] and "Proportional gain of joint 1" in rows["controller.Kp[1]"]
+    assert "*0.25  " in rows["controller.gamma"] and ">= 0" in rows["controller.gamma"]
+    assert rows["controller.Kp"].split("]")[0].split()[1:] == ["*[300,", "250,", "200,", "150,", "50,", "40,", "20"]
+    assert "N.m/rad" in rows["controller.Kp"]  # a vector on one line
+    assert "Proportional gain of joint i" in rows["controller.Kp"]
     assert "[1, 100000]" in rows["plant.n_substeps"]
     assert "trials.count = 6" in out and "trials.paper_table_iii = true" in out
-    # every parameter of both FMUs, none that the master sets for each trial
+    assert len(out.splitlines()) < 100
+    # every parameter of both FMUs, none that the master sets for each trial, in the JSON as in the lines
+    assert main(["show", str(archive), "--json"]) == 0
+    shown = json.loads(capsys.readouterr().out)["parameters"]
+    assert set(shown) - {f"trials.{n}" for n in SETTABLE_TRIAL_SETTINGS} == set(rows)
     from fmpy import read_model_description
 
     for role, fmu in (("plant", full_build["plant"]), ("controller", full_build["controller"])):
-        names = {v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "parameter"}
-        shown = {k.split(".", 1)[1] for k in rows if k.startswith(role + ".")}
-        assert shown == names - SET_BY_THE_MASTER
+        variables = {v.name: v for v in read_model_description(str(fmu)).modelVariables
+                     if v.causality == "parameter"}
+        flat = {}
+        for name, row in shown.items():
+            if name.startswith(role + "."):
+                base = name.split(".", 1)[1]
+                values = row["value"] if isinstance(row["value"], list) else [row["value"]]
+                names = [f"{base}[{i}]" for i in range(1, len(values) + 1)] if isinstance(row["value"], list) \
+                    else [base]
+                flat.update(zip(names, values))
+        assert set(flat) == set(variables) - SET_BY_THE_MASTER
+    assert shown["controller.Kp"] == {"value": [300.0, 250.0, 200.0, 150.0, 50.0, 40.0, 20.0], "unit": "N.m/rad",
+                                      "min": 0.0, "max": None, "description": "Proportional gain of joint i",
+                                      "set": True}
+
+
+def test_show_filters_by_glob_and_suggests_the_closest_name(full_build, capsys):
+    archive = full_build["archive"]["ellipse"]
+    archive = str(alone(archive, archive.parent / "alone"))
+    assert main(["show", archive, "gamma*", "--json"]) == 0
+    assert set(json.loads(capsys.readouterr().out)["parameters"]) == {"controller.gamma", "controller.gamma_weight"}
+    assert main(["show", archive, "plant.payload_*"]) == 0
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.startswith("  plant.")]
+    assert names == ["plant.payload_mass", "plant.payload_x", "plant.payload_y", "plant.payload_z"]
+    assert main(["show", archive, "gama"]) == 1
+    assert capsys.readouterr().err == ("ilc-fmi: error: gama: no setting or parameter matches; did you mean "
+                                       "controller.gamma?\n")
+    assert main(["show", archive, "--set", "controller.gama=1"]) == 1
+    assert capsys.readouterr().err.strip().endswith("has no parameter 'gama'; did you mean gamma?")
 
 
 def test_set_gives_the_same_run_as_an_archive_with_those_values(make_short_archive, tmp_path):
