@@ -92,7 +92,8 @@ def _simulate(args):
     archive = _archive(args.scenario, args.build_dir, echo=lambda line: echo(line) if args.quiet else
                        print(line, file=sys.stderr))
     summary = simulate(archive, out=args.out, trials=args.trials, resume=args.resume, echo=echo,
-                       progress=Progress(quiet=args.quiet), overrides=overrides, compact=args.compact)
+                       progress=Progress(quiet=args.quiet), overrides=overrides, compact=args.compact,
+                       signals=not args.summary_only)
     return DIVERGED if args.fail_on_divergence and summary.get("diverging") else 0
 
 
@@ -109,7 +110,7 @@ def _sweep(args):
     archive = _archive(sweep.scenario_argument(), args.build_dir, echo=lambda line: print(line, file=sys.stderr))
     points = plan(sweep, archive)
     records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume)
+                        resume=args.resume, keep_signals=args.keep_signals)
     if any(r["status"] == "failed" for r in records):
         return 1
     return DIVERGED if args.fail_on_divergence and any(r["status"] == "diverged" for r in records) else 0
@@ -209,6 +210,9 @@ def parser():
     simulate.add_argument("--compact", action="store_true",
                           help="write each trial's signals as one compressed .npz (lossless; numpy.load reads it) "
                           "instead of CSV, about half the size")
+    simulate.add_argument("--summary-only", action="store_true",
+                          help="write no trial signals (nor the figures drawn from them): summary.json and the "
+                          "learning memories only, about a tenth of the space")
     simulate.add_argument("--fail-on-divergence", action="store_true",
                           help=f"exit with status {DIVERGED} when the run looks divergent (see above)")
     simulate.set_defaults(run=_simulate)
@@ -229,6 +233,9 @@ def parser():
     sweep.add_argument("--out", help="the sweep's folder (default: results/sweeps/<sweep file name>)")
     sweep.add_argument("--resume", action="store_true",
                        help="skip the points that finished with the same values and archive; continue the rest")
+    sweep.add_argument("--keep-signals", action="store_true",
+                       help="keep every trial's signals in the points' folders (CSV, as simulate writes them); "
+                       "without it a point keeps its summary and learning memories only")
     sweep.add_argument("--fail-on-divergence", action="store_true",
                        help=f"exit with status {DIVERGED} when a point looks divergent (as simulate's)")
     sweep.set_defaults(run=_sweep)

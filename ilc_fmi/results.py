@@ -145,7 +145,8 @@ def completed_trials(out, summary):
     for entry in (summary or {}).get("trials", []):
         k = entry["trial"]
         compact = (summary or {}).get("compact", False)
-        if k != len(done) or not trial_file(out, k, compact).is_file() or not memory_path(out, k + 1).is_file():
+        signals_missing = summary.get("signals", True) and not trial_file(out, k, compact).is_file()
+        if k != len(done) or signals_missing or not memory_path(out, k + 1).is_file():
             break
         done.append(entry)
     return done

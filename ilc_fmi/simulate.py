@@ -158,6 +158,7 @@ class _Options:
     resume: bool
     chosen: bool  # the user named the results folder
     compact: bool  # trial signals as compressed .npz instead of CSV
+    signals: bool  # write each trial's signals at all (without: the summary and the memories only)
     plots: bool  # draw the run's figures at the end
     echo: object
     progress: Progress
@@ -165,13 +166,15 @@ class _Options:
 
 
 def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=None, overrides=None, warn=None,
-             compact=False, plots=True):
+             compact=False, plots=True, signals=True):
     """Run a scenario's trials; return the summary. Results go to `out` (default results/<archive name>).
 
     `overrides` ({name: text}, as `--set` takes them) are set over the archive's values; `warn`
     (default: standard error) hears that the run looks divergent; `compact` writes each trial's
     signals as one compressed .npz (lossless, numpy.load reads it) instead of CSV; without `plots`
-    the figures are left out (a sweep's points: they cost more than a short run's trials).
+    the figures are left out (a sweep's points: they cost more than a short run's trials); without
+    `signals` neither the trials' and the floor's signals nor the figures drawn from them are written,
+    only the summary and the learning memories.
     """
     archive = Path(archive)
     warn = warn or (lambda line: print(f"ilc-fmi: warning: {line}", file=sys.stderr))
@@ -184,7 +187,8 @@ def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=
         reference = read_reference(reference_path)
         reference = _check_time_grid(scenario, reference, archive)
         options = _Options(count=trials if trials is not None else scenario.trials.count, resume=resume,
-                           chosen=out is not None, compact=compact, plots=plots, echo=echo,
+                           chosen=out is not None, compact=compact, plots=plots and signals, signals=signals,
+                           echo=echo,
                            progress=progress or Progress(), warn=warn)
         if out is None:
             out = default_results_folder(archive, applied)
@@ -207,6 +211,11 @@ def _run(scenario, applied, reference, reference_path, folder, options):
             raise results.ResultsError(f"{out}: the run being resumed writes its trials as "
                                        f"{'.npz' if summary.get('compact') else 'CSV'}; resume it "
                                        f"{'with' if summary.get('compact') else 'without'} --compact")
+        if summary.get("signals", True) != options.signals:
+            kept = summary.get("signals", True)
+            raise results.ResultsError(f"{out}: the run being resumed {'writes' if kept else 'does not write'} "
+                                       f"its trials' signals; resume it {'without' if kept else 'with'} "
+                                       "--summary-only")
     elif previous and not options.chosen and previous.get("archive") != str(archive.resolve()):
         raise results.ResultsError(f"{out}: holds the results of {previous.get('archive')}; give this run "
                                    "another folder with --out, or remove that one")
@@ -228,6 +237,7 @@ def _run(scenario, applied, reference, reference_path, folder, options):
         "step_size_s": reference.dt,
         "range_deg": np.degrees(np.ptp(reference.q_d, axis=0)).tolist(),
         "compact": options.compact,
+        "signals": options.signals,
         "trials": done,
     }
     folder.path("summary.json")
@@ -249,8 +259,9 @@ def _run(scenario, applied, reference, reference_path, folder, options):
                 results.write_summary(out, summary)
                 raise
             signals = results.signals_of(record, reference)
-            results.write_signals(folder.path(results.trial_file(out, k, options.compact).name), reference.time,
-                                  signals)
+            if options.signals:
+                results.write_signals(folder.path(results.trial_file(out, k, options.compact).name),
+                                      reference.time, signals)
             stats = dict(results.error_statistics(signals["e"]), **results.effort_statistics(signals),
                          **results.tool_error_statistics(tool_d, _tool_path(signals["q"])))
             summary["trials"].append({"trial": k, **stats})
@@ -270,8 +281,9 @@ def _run(scenario, applied, reference, reference_path, folder, options):
         if scenario.trials.floor:
             echo("floor: trial 0 with the plant's own inverse dynamics as feedforward ...")
             floor_signals = _run_floor(master, scenario, reference, reference_parameter, progress)
-            results.write_signals(folder.path("floor.npz" if options.compact else "floor.csv"), reference.time,
-                                  floor_signals)
+            if options.signals:
+                results.write_signals(folder.path("floor.npz" if options.compact else "floor.csv"),
+                                      reference.time, floor_signals)
             summary["floor"] = results.error_statistics(floor_signals["e"])
             results.write_summary(out, summary)
 

@@ -276,6 +276,27 @@ def test_compact_results_hold_the_same_numbers_in_half_the_space(make_short_arch
     assert [t["trial"] for t in resumed["trials"]] == [0, 1, 2]
 
 
+def test_summary_only_keeps_the_numbers_and_the_memories_and_resumes(make_short_archive, tmp_path, monkeypatch):
+    archive = alone(make_short_archive(), tmp_path / "alone")
+    full = simulate(archive, out=tmp_path / "full", trials=2, echo=quiet)
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", str(archive), "--trials", "2", "--out", "lean", "--summary-only", "--quiet"]) == 0
+    lean = results.read_summary(tmp_path / "lean")
+    assert lean["trials"] == full["trials"] and lean["signals"] is False
+    kept = sorted(p.name for p in (tmp_path / "lean").iterdir())
+    assert kept == [".ilc-fmi-run.json", "summary.json", "tau_ilc_001.npy", "tau_ilc_002.npy"]
+    for name in ("tau_ilc_001.npy", "tau_ilc_002.npy"):
+        assert (tmp_path / "lean" / name).read_bytes() == (tmp_path / "full" / name).read_bytes()
+    full_bytes = sum(p.stat().st_size for p in (tmp_path / "full").iterdir())
+    lean_bytes = sum(p.stat().st_size for p in (tmp_path / "lean").iterdir())
+    assert lean_bytes < 0.3 * full_bytes, (lean_bytes, full_bytes)
+    with pytest.raises(ResultsError, match="resume it with --summary-only"):
+        simulate(archive, out=tmp_path / "lean", trials=3, resume=True, echo=quiet)
+    resumed = simulate(archive, out=tmp_path / "lean", trials=3, resume=True, echo=quiet, signals=False)
+    assert [t["trial"] for t in resumed["trials"]] == [0, 1, 2]
+    assert resumed["trials"][:2] == full["trials"]
+
+
 def test_the_readme_lists_every_scenario_key():
     from dataclasses import fields
 

@@ -43,13 +43,14 @@ def sweep_file(folder, archive, body, name="study"):
     return path
 
 
-def serial(archive, overrides, out):
+def serial(archive, overrides, out, signals=False):
     return simulate(archive, out=out, echo=lambda line: None, progress=Quiet(), overrides=overrides,
-                    warn=lambda line: None, plots=False)
+                    warn=lambda line: None, plots=False, signals=signals)
 
 
 def same_run(a, b):
-    """Two results folders hold the same run, file for file, bit for bit."""
+    """Two results folders hold the same run, file for file, bit for bit (the memories, and the trials' signals
+    where they were kept)."""
     names = sorted(p.name for p in Path(a).glob("trial_*.csv")) + sorted(p.name for p in Path(a).glob("tau_ilc_*"))
     assert names and names == sorted(p.name for p in Path(b).glob("trial_*.csv")) + sorted(
         p.name for p in Path(b).glob("tau_ilc_*"))
@@ -103,6 +104,7 @@ trials = 2
     lines = []
     records = run_sweep(sweep, points, archive, out=tmp_path / "out", workers=2, echo=lines.append)
     assert [r["status"] for r in records] == ["done", "failed", "done", "failed"]
+    assert not list((tmp_path / "out" / points[0].folder).glob("trial_*"))  # signals only when asked
     assert "Nyquist" in records[1]["message"] and len(set(r["worker"] for r in records)) == 2
     for point in (points[0], points[2]):
         serial(archive, point.overrides, tmp_path / "serial" / point.folder)
@@ -170,13 +172,14 @@ def test_resume_after_killing_the_sweep_skips_the_finished_points(archive, tmp_p
 def test_workers_0_runs_the_points_here_and_resume_runs_nothing_twice(archive, tmp_path, capsys):
     path = sweep_file(tmp_path, archive, 'trials = 1\n[grid]\n"plant.payload_mass" = [1.0]\n')
     out = tmp_path / "out"
-    assert main(["sweep", str(path), "--workers", "0", "--out", str(out)]) == 0
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--keep-signals"]) == 0
     assert "[1/1] point_0000 plant.payload_mass=1: 1 trials" in capsys.readouterr().out
+    assert (out / "point_0000" / "trial_000.csv").is_file()
     assert [row["status"] for row in read_table(out / "points.csv")] == ["done"]
-    assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--resume"]) == 0
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--resume", "--keep-signals"]) == 0
     text = capsys.readouterr().out
     assert "1 finished before" in text and "[1/1]" not in text
-    serial(archive, {"trials.count": "1", "plant.payload_mass": "1.0"}, tmp_path / "serial")
+    serial(archive, {"trials.count": "1", "plant.payload_mass": "1.0"}, tmp_path / "serial", signals=True)
     same_run(out / "point_0000", tmp_path / "serial")
 
 

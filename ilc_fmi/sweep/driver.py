@@ -35,8 +35,11 @@ def default_folder(sweep):
 
 
 def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, resume=False, echo=print,
-              task=run_point, plot=True):
+              task=run_point, plot=True, keep_signals=False):
     """Run `points` (from `plan`) of `sweep` on `archive`; return the points' records in plan order.
+
+    A point's folder holds its summary and learning memories, and with `keep_signals` its trials'
+    signals too (CSV, as `simulate` writes them).
 
     `workers` 0 runs the points one after the other in this process, without Dask; otherwise a
     LocalCluster of `workers` processes (default: one per core), or the cluster at `scheduler`.
@@ -45,12 +48,12 @@ def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, re
     out.mkdir(parents=True, exist_ok=True)
     lock = results._lock_folder(out)
     try:
-        return _run(sweep, points, Path(archive), out, workers, scheduler, resume, echo, task, plot)
+        return _run(sweep, points, Path(archive), out, workers, scheduler, resume, echo, task, plot, keep_signals)
     finally:
         results._unlock_folder(lock)
 
 
-def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, plot):
+def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, plot, keep_signals):
     previous = _read_state(out) if resume else {}
     records, jobs = [], []
     data = archive.read_bytes()
@@ -68,7 +71,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
                 continue
         records.append(record)
         continue_run = resume and _summary_digest(folder) == point.digest
-        jobs.append((point.folder, (shipped, str(folder), point.overrides, continue_run, ship_back)))
+        jobs.append((point.folder, (shipped, str(folder), point.overrides, continue_run, ship_back, keep_signals)))
     skipped = len(points) - len(jobs)
     state = {"sweep": str(sweep.path), "archive": archive.name, "axes": sweep.axis_names(),
              "random": bool(sweep.random_count), "points": records}

@@ -47,10 +47,11 @@ def _local_archive(name, digest, data):
     return path
 
 
-def run_point(archive, out, overrides, resume=False, ship_back=False):
+def run_point(archive, out, overrides, resume=False, ship_back=False, signals=False):
     """Run one point: `archive` is (file name, digest, bytes); results go to `out` (or, with `ship_back`,
-    to a temporary folder returned zipped as `files`). Returns the point's outcome; never raises for a
-    run that fails (that is the outcome)."""
+    to a temporary folder returned zipped as `files`): the summary and the learning memories, and the
+    trials' signals with `signals`. Returns the point's outcome; never raises for a run that fails (that
+    is the outcome)."""
     from ..simulate import simulate
 
     started, cpu = time.perf_counter(), time.process_time()
@@ -59,7 +60,8 @@ def run_point(archive, out, overrides, resume=False, ship_back=False):
     outcome = {"status": "done", "message": "", "trials": []}
     try:
         summary = simulate(path, out=folder, resume=resume and not ship_back, echo=lambda line: None,
-                           progress=_Quiet(), overrides=overrides, warn=lambda line: None, plots=False)
+                           progress=_Quiet(), overrides=overrides, warn=lambda line: None, plots=False,
+                           signals=signals)
         if summary.get("diverging"):
             outcome.update(status="diverged", message=summary["diverging"])
     except Exception as err:  # noqa: BLE001  (a failed point is a result, and the sweep goes on)
