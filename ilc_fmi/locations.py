@@ -5,7 +5,9 @@ sweeps) are the
 checkout's own folders and the build goes to `<checkout>/build`, as a developer expects. From an
 installed wheel they are the copies packed into the package (`ilc_fmi/_data/...`, see
 pyproject.toml) and the build goes to a per-user cache, never into site-packages:
-`$ILC_FMI_BUILD_DIR`, else `$XDG_CACHE_HOME/ilc-fmi/build`, else `~/.cache/ilc-fmi/build`.
+`$ILC_FMI_BUILD_DIR`, else `build` in the platform's user cache folder (platformdirs: on Linux
+`$XDG_CACHE_HOME/ilc-fmi/build`, else `~/.cache/ilc-fmi/build`; `~/Library/Caches/ilc-fmi/build` on
+macOS; `%LOCALAPPDATA%/ilc-fmi/Cache/build` on Windows).
 `$ILC_FMI_BUILD_DIR` and `--build-dir` choose another folder in either case.
 
 A shipped scenario source is packed beside itself in a checkout (`scenarios/ellipse.ssp`), and
@@ -14,6 +16,8 @@ into `<build dir>/scenarios/` when installed; a user's own source is always pack
 
 import os
 from pathlib import Path
+
+import platformdirs
 
 PACKAGE = Path(__file__).resolve().parent
 _ROOT = PACKAGE.parent
@@ -30,7 +34,7 @@ def default_build_dir():
         return Path(os.environ["ILC_FMI_BUILD_DIR"])
     if CHECKOUT is not None:
         return CHECKOUT / "build"
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "ilc-fmi" / "build"
+    return Path(platformdirs.user_cache_dir("ilc-fmi", appauthor=False)) / "build"
 
 
 def archive_path(source, build_dir):

@@ -85,6 +85,19 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
           f"{time.perf_counter() - installed_at:.1f} s")
 
 
+def test_an_installed_package_builds_into_the_users_cache_folder(tmp_path, monkeypatch):
+    from ilc_fmi import locations
+
+    monkeypatch.setattr(locations, "CHECKOUT", None)
+    monkeypatch.delenv("ILC_FMI_BUILD_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    expected = tmp_path / "cache" / "ilc-fmi" / "build" if sys.platform.startswith("linux") else None
+    assert expected is None or locations.default_build_dir() == expected
+    assert locations.default_build_dir().parts[-2:] in (("ilc-fmi", "build"), ("Cache", "build"))
+    monkeypatch.setenv("ILC_FMI_BUILD_DIR", str(tmp_path / "mine"))
+    assert locations.default_build_dir() == tmp_path / "mine"
+
+
 OTHER_PYTHONS = os.environ.get("ILC_FMI_TEST_PYTHONS", "").split()
 
 
