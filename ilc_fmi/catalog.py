@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .locations import SCENARIO_DIR, SWEEP_DIR
 from .overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
-from .scenario_source import read_source, unit_of
+from .scenario_source import REFERENCE, read_source, unit_of
 from .ssp import ScenarioError, parse_value
 from .suggest import did_you_mean
 
@@ -130,13 +130,31 @@ def matching(rows, pattern):
     return chosen
 
 
+def start(scenario):
+    """Where a trial starts: the reference's first sample (q_d(0), qd_d(0), rad and rad/s) and, for a
+    scenario that starts settled, trial 0's q0 (at rest, where the controller holds q_d(0)); else None."""
+    from .initial_state import trial_start
+    from .reference_file import read_reference
+
+    reference = read_reference(scenario.root / REFERENCE)
+    settled = trial_start(scenario, reference, "")
+    joints = range(1, reference.q_d.shape[1] + 1)
+    return {"q_d": reference.q_d[0].tolist(), "qd_d": reference.qd_d[0].tolist(),
+            "settled_q0": None if settled is None else [settled[f"q0[{i}]"] for i in joints]}
+
+
 def describe(scenario, pattern=None):
     """The trial settings and the parameters of both components (those matching `pattern`, a glob), a vector
-    on one line: value, unit, range, description."""
+    on one line: value, unit, range, description; without a pattern, where a trial starts too."""
     rows = matching(parameter_rows(scenario), pattern)
     lines = [f"scenario {scenario.archive.stem} ({scenario.archive}); system {scenario.name!r}",
              f"  {scenario.system.description}" if scenario.system.description and pattern is None else None,
              f"  communication step {scenario.trials.step_size:g} s, stop time {scenario.system.stop_time:g} s"]
+    if pattern is None:
+        begin = start(scenario)
+        lines.append(f"  reference at t = 0: q_d {_text(begin['q_d'])} rad, qd_d {_text(begin['qd_d'])} rad/s")
+        if begin["settled_q0"] is not None:
+            lines.append(f"  trial 0 starts settled, at rest on q0 {_text(begin['settled_q0'])} rad")
     for role in ("trials", *scenario.units):
         chosen = [r for r in rows if r["name"].startswith(role + ".")]
         if not chosen:
@@ -157,10 +175,12 @@ def describe(scenario, pattern=None):
 
 
 def describe_json(scenario, pattern=None):
-    """What `describe` shows, as JSON: {"scenario", "archive", "system", "parameters": {name: row}}."""
+    """What `describe` shows, as JSON: {"scenario", "archive", "system", "step_size", "stop_time", "start",
+    "parameters": {name: row}}."""
     rows = matching(parameter_rows(scenario), pattern)
     return json.dumps({"scenario": scenario.archive.stem, "archive": str(scenario.archive), "system": scenario.name,
                        "step_size": scenario.trials.step_size, "stop_time": scenario.system.stop_time,
+                       "start": start(scenario),
                        "parameters": {r["name"]: {k: v for k, v in r.items() if k != "name"} for r in rows}},
                       indent=1)
 

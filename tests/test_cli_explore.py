@@ -55,7 +55,17 @@ def test_show_lists_every_parameter_with_value_unit_range_and_description(full_b
     assert len(out.splitlines()) < 100
     # every parameter of both FMUs, none that the master sets for each trial, in the JSON as in the lines
     assert main(["show", str(archive), "--json"]) == 0
-    shown = json.loads(capsys.readouterr().out)["parameters"]
+    described = json.loads(capsys.readouterr().out)
+    shown = described["parameters"]
+    # where a trial starts: the reference's first sample, and (ellipse starts settled) trial 0's q0, at rest
+    from ilc_fmi.reference_file import read_reference
+
+    reference = read_reference(full_build["reference"])
+    assert described["start"]["q_d"] == reference.q_d[0].tolist()
+    assert described["start"]["qd_d"] == reference.qd_d[0].tolist()
+    settled = described["start"]["settled_q0"]
+    assert len(settled) == 7 and max(abs(a - b) for a, b in zip(settled, reference.q_d[0])) < 0.1
+    assert f"trial 0 starts settled, at rest on q0 [{settled[0]:.6g}, " in out
     assert set(shown) - {f"trials.{n}" for n in SETTABLE_TRIAL_SETTINGS} == set(rows)
     from fmpy import read_model_description
 
