@@ -15,6 +15,7 @@ from . import report, results
 from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import read_memory
+from .eta import duration_text
 from .initial_state import at_rest, parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
@@ -33,22 +34,39 @@ STEP_TOLERANCE = 1e-5  # relative: a step this close to the reference's period i
 
 
 class Progress:
-    """A one-line progress bar on a terminal; nothing between trials when output is not a terminal."""
+    """A one-line progress bar on a terminal, with the time left in the run; nothing between trials when output
+    is not a terminal (the trial lines say how far the run is)."""
 
     def __init__(self, stream=None, quiet=False):
         self.stream = stream or sys.stderr
         self.live = self.stream.isatty() and not quiet
+        self.durations = []  # seconds of each trial this run has finished
 
-    def trial(self, label):
+    def trial(self, label, left=0):
+        """The bar of one trial, `left` trials to come after it: update(fraction done)."""
+        started = clock.perf_counter()
+        width = [0]
+
         def update(fraction):
-            if self.live:
+            elapsed = clock.perf_counter() - started
+            if fraction >= 1.0:
+                self.durations.append(elapsed)
+            if not self.live:
+                return
+            if fraction >= 1.0:
+                self.stream.write("\r" + " " * width[0] + "\r")
+            else:
+                per_trial = np.mean(self.durations) if self.durations else elapsed / max(fraction, 1e-3)
+                remaining = (1.0 - fraction) * (elapsed / fraction if fraction > 0.02 else per_trial) + \
+                    left * per_trial
                 bar = "#" * int(30 * fraction)
-                self.stream.write(f"\r{label} [{bar:<30}] {100 * fraction:5.1f}%")
-                if fraction >= 1.0:
-                    self.stream.write("\r" + " " * (len(label) + 40) + "\r")
-                self.stream.flush()
+                text = f"\r{label} [{bar:<30}] {100 * fraction:5.1f}%, {duration_text(remaining)} left"
+                width[0] = max(width[0], len(text))
+                self.stream.write(text)
+            self.stream.flush()
 
         return update
+
 
 
 def _check_time_grid(scenario, reference, where):
@@ -252,7 +270,8 @@ def _run(scenario, applied, reference, reference_path, folder, options):
             }
             try:
                 record = master.run_trial(k, dict(reference_parameter, **memory),
-                                          progress.trial(f"trial {k} ({k + 1} of {options.count})"),
+                                          progress.trial(f"trial {k} ({k + 1} of {options.count})",
+                                                         left=options.count - k - 1 + scenario.trials.floor),
                                           trial_start(scenario, reference, memory["memory_in"]))
             except TrialFailed as err:
                 summary["stopped"] = str(err)

@@ -3,6 +3,7 @@ and output that tells the truth (trial counts, small numbers, divergence, Table 
 
 import io
 import json
+import re
 import shutil
 
 import numpy as np
@@ -12,6 +13,7 @@ from scenario_builds import SHORT_SOURCE
 from ilc_fmi import results
 from ilc_fmi import simulate as simulate_module
 from ilc_fmi.cli import DIVERGED, main
+from ilc_fmi.eta import duration_text
 from ilc_fmi.overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
 from ilc_fmi.report import convergence_table, number
 from ilc_fmi.results import ResultsError
@@ -232,6 +234,8 @@ def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):
     screen = Terminal()
     simulate(make_short_archive(), out=tmp_path / "out", trials=2, echo=quiet, progress=Progress(screen))
     assert "trial 0 (1 of 2)" in screen.getvalue() and "trial 1 (2 of 2)" in screen.getvalue()
+    assert re.search(r"trial 0 \(1 of 2\) \[#* *\] +[0-9.]+%, [0-9]+ s left", screen.getvalue())  # the run's
+    assert duration_text(59.6) == "1 min 00 s" and duration_text(3725) == "1 h 02 min" and duration_text(4) == "4 s"
     silent = Terminal()
     simulate(make_short_archive(), out=tmp_path / "q", trials=1, echo=quiet, progress=Progress(silent, quiet=True))
     assert silent.getvalue() == ""

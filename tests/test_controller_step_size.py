@@ -74,7 +74,7 @@ def test_learned_error_on_another_step_differs_only_as_the_sampling_explains(ide
 
 
 class Quiet:
-    def trial(self, label):
+    def trial(self, label, left=0):
         return lambda fraction: None
 
 

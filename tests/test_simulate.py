@@ -29,7 +29,7 @@ class Interrupt:
 
 
 class Quiet:
-    def trial(self, label):
+    def trial(self, label, left=0):
         return lambda fraction: None
 
 

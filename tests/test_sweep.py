@@ -26,7 +26,7 @@ pytest.importorskip("distributed")
 
 
 class Quiet:
-    def trial(self, label):
+    def trial(self, label, left=0):
         return lambda fraction: None
 
 
@@ -270,8 +270,9 @@ def test_a_diverged_point_can_fail_the_sweep_and_each_line_gives_the_points_own_
     lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[")]
     records = json.loads((tmp_path / "b" / "sweep.json").read_text())["points"]
     assert [r["status"] for r in records] == ["diverged", "diverged"]
-    shown = [re.search(r"\[([0-9.]+) s\]$", line).group(1) for line in lines]
-    assert shown == [f"{r['seconds']:.1f}" for r in records]  # each point's run, not the time since the start
+    shown = [re.search(r"\[([0-9.]+) s(; [0-9]+ s left)?\]$", line) for line in lines]
+    assert [m.group(1) for m in shown] == [f"{r['seconds']:.1f}" for r in records]  # each point's own run time
+    assert shown[0].group(2) and not shown[1].group(2)  # then the time the sweep has left, until the last
 
 
 def test_shipped_sweeps_resolve_by_name_and_a_local_file_comes_first(tmp_path, monkeypatch, capsys):

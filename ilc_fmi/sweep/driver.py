@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from .. import results
+from ..eta import duration_text, time_left
 from ..files import write_atomically
 from .execute import OnDask, Serial, run_point, unpack_point
 from .table import write_table
@@ -80,7 +81,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
          + (f", {skipped} finished before" if skipped else "") + f"; results: {out}")
     by_folder = {record["point"]: record for record in records}
     engine = Serial() if workers == 0 else OnDask(workers, scheduler)
-    written = time.perf_counter()
+    started = written = time.perf_counter()
     with engine:
         if jobs and engine.dashboard:
             echo(f"dashboard: {engine.dashboard}")
@@ -96,7 +97,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
             if n == len(jobs) or time.perf_counter() - written >= WRITE_INTERVAL:
                 _write(out, state, sweep)
                 written = time.perf_counter()
-            echo(_progress_line(n, len(jobs), record))
+            echo(_progress_line(n, len(jobs), record, time.perf_counter() - started))
     failed = sum(r["status"] == "failed" for r in records)
     diverged = sum(r["status"] == "diverged" for r in records)
     if plot and any(r["trials"] for r in records):
@@ -109,11 +110,14 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
     return records
 
 
-def _progress_line(n, total, record):
-    """One finished point; [s] is its own run time, as a trial's in `simulate`."""
+def _progress_line(n, total, record, elapsed):
+    """One finished point, n of total, `elapsed` seconds into the sweep; [s] is the point's own run time, as a
+    trial's in `simulate`, then the time the sweep has left at its pace so far."""
     values = ", ".join(f"{name}={_short(value)}" for name, value in record["values"].items())
     head = f"[{n}/{total}] {record['point']} {values}: "
-    elapsed = f" [{record['seconds']:.1f} s]" if record.get("seconds") is not None else ""
+    times = [f"{record['seconds']:.1f} s"] if record.get("seconds") is not None else []
+    times += [f"{duration_text(time_left(elapsed, n, total))} left"] if n < total else []
+    elapsed = f" [{'; '.join(times)}]" if times else ""
     if record["status"] == "failed":
         return head + f"failed: {record['message']}" + elapsed
     final = record["trials"][-1]["rms_all_deg"] if record["trials"] else float("nan")

@@ -31,7 +31,7 @@ _ARCHIVES = {}  # archive digest -> this process's copy of the archive
 
 
 class _Quiet:
-    def trial(self, label):
+    def trial(self, label, left=0):
         return lambda fraction: None
 
 
