@@ -1,6 +1,7 @@
 """The `ilc-fmi` command: a thin layer over build and simulate."""
 
 import argparse
+import logging
 import os
 import sys
 from pathlib import Path
@@ -21,6 +22,9 @@ Iterative learning control of a KUKA LBR iiwa 14 as an FMI co-simulation.
 Every command has --help.
 """
 DIVERGED = 3  # exit status of `simulate` and `sweep --fail-on-divergence` when a run diverged
+
+
+LOG = logging.getLogger("ilc_fmi")  # what the commands tell on standard error; their results go to standard output
 
 
 class UserError(Exception):
@@ -51,6 +55,7 @@ def _archive(argument, build_dir, echo):
     path = catalog.find(argument)
     source = path.with_suffix(".toml")
     archive = locations.archive_path(source, build_dir) if source.is_file() else path.with_suffix(".ssp")
+    LOG.debug(f"{argument}: {path}, build folder {build_dir}")
     if source.is_file():
         echo(f"scenario {source}: checking the build (reference, FMUs, archive) ...")
         build_all(Path(build_dir), [source], echo=echo)
@@ -73,7 +78,7 @@ def _show(args):
     from .overrides import apply_overrides, parse_overrides
     from .scenario import load_scenario
 
-    archive = _archive(args.scenario, args.build_dir, echo=lambda line: print(line, file=sys.stderr))
+    archive = _archive(args.scenario, args.build_dir, echo=LOG.info)
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-show-") as work:
         scenario = load_scenario(archive, work)
         apply_overrides(scenario, parse_overrides(args.set))
@@ -89,9 +94,8 @@ def _simulate(args):
         raise UserError(f"--trials {args.trials}: needs at least 1 trial")
     overrides = parse_overrides(args.set)
     echo = (lambda line: None) if args.quiet else print
-    archive = _archive(args.scenario, args.build_dir, echo=lambda line: echo(line) if args.quiet else
-                       print(line, file=sys.stderr))
-    summary = simulate(archive, out=args.out, trials=args.trials, resume=args.resume, echo=echo,
+    archive = _archive(args.scenario, args.build_dir, echo=LOG.info)
+    summary = simulate(archive, out=args.out, trials=args.trials, resume=args.resume, echo=echo, warn=LOG.warning,
                        progress=Progress(quiet=args.quiet), overrides=overrides, compact=args.compact,
                        signals=not args.summary_only)
     return DIVERGED if args.fail_on_divergence and summary.get("diverging") else 0
@@ -107,7 +111,7 @@ def _sweep(args):
     from .catalog import find_sweep
 
     sweep = load_sweep(find_sweep(args.sweep))
-    archive = _archive(sweep.scenario_argument(), args.build_dir, echo=lambda line: print(line, file=sys.stderr))
+    archive = _archive(sweep.scenario_argument(), args.build_dir, echo=LOG.info)
     points = plan(sweep, archive)
     records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume, keep_signals=args.keep_signals)
@@ -157,6 +161,10 @@ def parser():
     sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--build-dir", default=str(BUILD_DIR), help="where build outputs go (default: %(default)s)")
+    common.add_argument("-v", "--verbose", action="store_true", help="tell more on standard error (--log-level debug)")
+    common.add_argument("--log-level", choices=LOG_LEVELS, type=str.lower,
+                        help="what to tell on standard error: debug, info (the default: what is built), warning "
+                        "(--quiet) or error")
 
     build = sub.add_parser("build", parents=[common],
                            help="generate, compile and pack the FMUs and the scenario archives",
@@ -268,6 +276,7 @@ def main(argv=None):
     from .ssp import ScenarioError
 
     args = parser().parse_args(argv)
+    _log_to_stderr(args)
     try:
         return args.run(args)
     except (UserError, ScenarioError, ReferenceError, ResultsError, TrialFailed, PlantBuildError,
@@ -286,6 +295,27 @@ def main(argv=None):
             ("simulate", "sweep") and "--resume" not in again.split() else ""
         print(f"\nilc-fmi: interrupted{hint}", file=sys.stderr)
         return 130
+
+
+LOG_LEVELS = ("debug", "info", "warning", "error")
+
+
+class _LogLines(logging.Formatter):
+    """Information as it is; a warning or an error as `ilc-fmi: warning: ...`."""
+
+    def format(self, record):
+        text = record.getMessage()
+        return text if record.levelno < logging.WARNING else f"ilc-fmi: {record.levelname.lower()}: {text}"
+
+
+def _log_to_stderr(args):
+    level = getattr(args, "log_level", None) or ("debug" if getattr(args, "verbose", False) else
+                                                  "warning" if getattr(args, "quiet", False) else "info")
+    handler = logging.StreamHandler(sys.stderr)  # the stderr of this call (a test's capture, too)
+    handler.setFormatter(_LogLines())
+    LOG.handlers = [handler]
+    LOG.setLevel(level.upper())
+    LOG.propagate = False
 
 
 def _version():

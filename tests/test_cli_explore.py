@@ -213,6 +213,27 @@ def test_a_divergent_run_warns_and_can_fail(make_short_archive, tmp_path, monkey
     assert status == DIVERGED and "above 1e-06 deg" in results.read_summary(tmp_path / "b")["diverging"]
 
 
+def test_log_level_and_verbose_choose_what_standard_error_tells(make_short_archive, tmp_path, monkeypatch, capsys):
+    archive = alone(make_short_archive(), tmp_path / "alone")
+    assert main(["show", str(archive), "gamma"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["show", str(archive), "gamma", "-v"]) == 0
+    assert capsys.readouterr().err == f"{archive}: {archive}, build folder {main_build_dir()}\n"
+    monkeypatch.setattr(simulate_module, "DIVERGENCE_BOUND_DEG", 1e-6)  # any error counts as runaway here
+    assert main(["simulate", str(archive), "--trials", "1", "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.startswith("ilc-fmi: warning: trial 0: max |e|")
+    assert main(["simulate", str(archive), "--trials", "1", "--out", str(tmp_path / "b"), "--log-level", "error"]) == 0
+    captured = capsys.readouterr()
+    assert "trial 0: max |e|" in captured.out and captured.err == ""
+
+
+def main_build_dir():
+    from ilc_fmi.build import BUILD_DIR
+
+    return BUILD_DIR
+
+
 def test_divergence_is_two_rises_running_beyond_the_draws_spread_or_a_runaway():
     def trials(*rms, worst=1.0):
         return [{"trial": k, "rms_all_deg": r, "max_abs_error_deg": [worst, 0.0]} for k, r in enumerate(rms)]
