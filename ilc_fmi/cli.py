@@ -14,7 +14,7 @@ Iterative learning control of a KUKA LBR iiwa 14 as an FMI co-simulation.
   ilc-fmi show ellipse                     every parameter and trial setting of a scenario
   ilc-fmi show ellipse 'gamma*'            only the names that match
   ilc-fmi simulate scenarios/ellipse.ssp   run the trials, print Table III beside the paper's
-  ilc-fmi simulate ellipse --set controller.gamma=0.5   the same with a value changed
+  ilc-fmi simulate ellipse --set controller.gamma=0.5   the same with a value changed, in results/ellipse-gamma=0.5
   ilc-fmi sweep gamma_kp                   run a shipped parameter study on every core (or a Dask cluster)
   ilc-fmi sweeps                           list the shipped sweeps
   ilc-fmi regress                          compare FMU outputs with the committed references
@@ -220,7 +220,7 @@ def parser():
                           "instead of CSV, about half the size")
     simulate.add_argument("--summary-only", action="store_true",
                           help="write no trial signals (nor the figures drawn from them): summary.json and the "
-                          "learning memories only, about a tenth of the space")
+                          "learning memories only (ellipse: 3.2 MB instead of 54.6 MB)")
     simulate.add_argument("--fail-on-divergence", action="store_true",
                           help=f"exit with status {DIVERGED} when the run looks divergent (see above)")
     simulate.set_defaults(run=_simulate)
