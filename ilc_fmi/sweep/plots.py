@@ -62,7 +62,8 @@ def plot_sweep(out, records, sweep):
     figure, panels = plt.subplots(1, max(len(axes), 1), figsize=(4.6 * max(len(axes), 1), 3.8), squeeze=False)
     for panel, name in zip(panels[0], axes):
         x, labels = _numeric([r["values"][name] for r in ran])
-        other = next((a for a in axes if a != name and len({repr(r["values"][a]) for r in ran}) > 1), None)
+        # coloured by another grid or zipped axis (a random draw's value means nothing to colour by)
+        other = next((a for a in cell_axes if a != name and len({repr(r["values"][a]) for r in ran}) > 1), None)
         if other is None:
             panel.scatter(x, final, s=14, alpha=0.6 if sampled else 1.0, color="C0")
         else:
