@@ -17,7 +17,7 @@ class Interrupt:
         self.trial = trial
         self.count = 0
 
-    def trial_progress(self, label):
+    def trial_progress(self, label, left=0):
         index = self.count
         self.count += 1
 
