@@ -29,8 +29,12 @@ def test_tomli_is_a_dependency_exactly_where_tomllib_is_missing():
 
 
 @needs_checkout
-def test_requires_python_admits_3_10_and_ruff_checks_against_it():
+def test_requires_python_and_the_classifiers_say_3_10_to_3_13_and_ruff_checks_against_3_10():
     assert SpecifierSet(project()["requires-python"]).contains("3.10")
+    python = "Programming Language :: Python :: 3."
+    listed = [c.rsplit(" :: ", 1)[1] for c in project()["classifiers"] if c.startswith(python)]
+    assert listed == ["3.10", "3.11", "3.12", "3.13"]
+    assert all(SpecifierSet(project()["requires-python"]).contains(v) for v in listed)
     assert read_toml(CHECKOUT / "pyproject.toml", 1 << 20)["tool"]["ruff"]["target-version"] == "py310"
 
 
