@@ -100,16 +100,15 @@ def parameter_rows(scenario):
             if variable.name not in used:
                 continue
             value, element = used[variable.name], VECTOR_ELEMENT.fullmatch(variable.name)
-            if element and (element.group(1) in vectors or element.group(2) == "1"):
-                row = vectors.get(element.group(1))
-                if row is not None and len(row["value"]) == int(element.group(2)) - 1:
-                    row["value"].append(value)
-                    row["set"] = row["set"] or variable.name in unit.parameters
-                    continue
+            row = vectors.get(element.group(1)) if element else None
+            if row is not None and len(row["value"]) == int(element.group(2)) - 1:  # the vector's next element
+                row["value"].append(value)
+                row["set"] = row["set"] or variable.name in unit.parameters
+                continue
             row = {"name": f"{role}.{variable.name}", "value": value, "unit": unit_of(variable) or "",
                    "min": _number(variable.min), "max": _number(variable.max),
                    "description": variable.description or "", "set": variable.name in unit.parameters}
-            if element and element.group(2) == "1":
+            if element and element.group(2) == "1":  # a vector starts
                 vectors[element.group(1)] = row
                 row.update(name=f"{role}.{element.group(1)}", value=[value],
                            description=re.sub(r"\b(joint|link) 1\b", r"\1 i", row["description"]))

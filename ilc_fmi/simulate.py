@@ -56,9 +56,9 @@ class Progress:
             if fraction >= 1.0:
                 self.stream.write("\r" + " " * width[0] + "\r")
             else:
-                per_trial = np.mean(self.durations) if self.durations else elapsed / max(fraction, 1e-3)
-                remaining = (1.0 - fraction) * (elapsed / fraction if fraction > 0.02 else per_trial) + \
-                    left * per_trial
+                this_trial = elapsed / fraction if fraction > 0 else 0.0  # at its pace so far
+                per_trial = np.mean(self.durations) if self.durations else this_trial
+                remaining = this_trial - elapsed + left * per_trial
                 bar = "#" * int(30 * fraction)
                 text = f"\r{label} [{bar:<30}] {100 * fraction:5.1f}%, {duration_text(remaining)} left"
                 width[0] = max(width[0], len(text))
@@ -66,7 +66,6 @@ class Progress:
             self.stream.flush()
 
         return update
-
 
 
 def _check_time_grid(scenario, reference, where):
@@ -110,7 +109,7 @@ def variant_name(applied):
         value = applied[name]
         text = str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else \
             str(value)
-        parts.append(re.sub(r"[^A-Za-z0-9._=+-]", "", f"{key.replace('[', '').replace(']', '')}={text}"))
+        parts.append(re.sub(r"[^A-Za-z0-9._=+-]", "", f"{key}={text}"))  # Kp[2] -> Kp2
     name = "-".join(parts)
     if len(name) <= VARIANT_NAME_MAX:
         return name
