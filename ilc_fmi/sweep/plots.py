@@ -79,7 +79,7 @@ def plot_sweep(out, records, sweep):
             panel.legend(fontsize=7, loc="lower right")
         if labels:
             panel.set_xticks(range(len(labels)), labels)
-        panel.set_yscale("log")
+        _log_axis(matplotlib, panel)
         panel.set_xlabel(name)
         panel.set_ylabel("final RMS error (deg)")
         panel.grid(True, alpha=0.3)
@@ -115,7 +115,7 @@ def plot_sweep(out, records, sweep):
             panel.plot(trials, np.median(stack, axis=0), color=color, lw=2.2, label=(label + " median").strip())
             panel.fill_between(trials, np.percentile(stack, 10, axis=0), np.percentile(stack, 90, axis=0),
                                color=color, alpha=0.18)
-    panel.set_yscale("log")
+    _log_axis(matplotlib, panel)
     panel.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     panel.set_xlabel("trial")
     panel.set_ylabel("RMS error over all joints (deg)")
@@ -127,6 +127,15 @@ def plot_sweep(out, records, sweep):
     figure.tight_layout()
     figure.savefig(out / "convergence.png", dpi=110)
     plt.close(figure)
+
+
+def _log_axis(matplotlib, panel):
+    """A log y axis whose ticks read as numbers (0.06, 0.2), not as 6x10^-2."""
+    panel.set_yscale("log")
+    plain = matplotlib.ticker.FuncFormatter(lambda value, _: f"{value:g}")
+    panel.yaxis.set_major_formatter(plain)
+    panel.yaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(
+        lambda value, _: f"{value:g}" if f"{value:.1e}"[0] in "25" else ""))
 
 
 def _heatmap(plt, out, records, cell_axes):
