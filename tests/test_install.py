@@ -38,6 +38,8 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
     shipped |= {f"ilc_fmi/_data/{folder}/{p.name}" for folder in ("scenarios", "sweeps")
                 for p in (CHECKOUT / folder).glob("*.toml")}
     assert shipped <= names, sorted(shipped - names)
+    metadata = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
+    assert 'Requires-Dist: tomli>=1.1; python_version < "3.11"' in metadata.splitlines()  # what 3.10 needs
 
     # A fresh venv; ilc-fmi from the wheel, the dependencies from this interpreter's site-packages (no download).
     # Not --system-site-packages: when this interpreter is itself a venv, that would give the base interpreter's.
