@@ -1,6 +1,7 @@
 """The `ilc-fmi` command: a thin layer over build and simulate."""
 
 import argparse
+import logging
 import os
 import sys
 from pathlib import Path
@@ -11,14 +12,19 @@ Iterative learning control of a KUKA LBR iiwa 14 as an FMI co-simulation.
   ilc-fmi build                            make the reference, both FMUs and the scenario archives
   ilc-fmi scenarios                        list the shipped scenarios and those in this folder
   ilc-fmi show ellipse                     every parameter and trial setting of a scenario
+  ilc-fmi show ellipse 'gamma*'            only the names that match
   ilc-fmi simulate scenarios/ellipse.ssp   run the trials, print Table III beside the paper's
-  ilc-fmi simulate ellipse --set controller.gamma=0.5   the same with a value changed
-  ilc-fmi sweep sweeps/gamma_kp.toml       run a parameter study on every core (or a Dask cluster)
+  ilc-fmi simulate ellipse --set controller.gamma=0.5   the same with a value changed, in results/ellipse-gamma=0.5
+  ilc-fmi sweep gamma_kp                   run a shipped parameter study on every core (or a Dask cluster)
+  ilc-fmi sweeps                           list the shipped sweeps
   ilc-fmi regress                          compare FMU outputs with the committed references
 
 Every command has --help.
 """
-DIVERGED = 3  # exit status of `simulate --fail-on-divergence` when the run diverged
+DIVERGED = 3  # exit status of `simulate` and `sweep --fail-on-divergence` when a run diverged
+
+
+LOG = logging.getLogger("ilc_fmi")  # what the commands tell on standard error; their results go to standard output
 
 
 class UserError(Exception):
@@ -54,6 +60,7 @@ def _archive(argument, build_dir, echo):
     path = catalog.find(argument)
     source = path.with_suffix(".toml")
     archive = locations.archive_path(source, build_dir) if source.is_file() else path.with_suffix(".ssp")
+    LOG.debug(f"{argument}: {path}, build folder {build_dir}")
     if source.is_file():
         echo(f"scenario {source}: checking the build (reference, FMUs, archive) ...")
         build_all(Path(build_dir), [source], echo=echo)
@@ -76,11 +83,11 @@ def _show(args):
     from .overrides import apply_overrides, parse_overrides
     from .scenario import load_scenario
 
-    archive = _archive(args.scenario, args.build_dir, echo=lambda line: print(line, file=sys.stderr))
+    archive = _archive(args.scenario, args.build_dir, echo=LOG.info)
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-show-") as work:
         scenario = load_scenario(archive, work)
         apply_overrides(scenario, parse_overrides(args.set))
-        print(catalog.describe(scenario))
+        print((catalog.describe_json if args.json else catalog.describe)(scenario, args.pattern))
     return 0
 
 
@@ -92,10 +99,10 @@ def _simulate(args):
         raise UserError(f"--trials {args.trials}: needs at least 1 trial")
     overrides = parse_overrides(args.set)
     echo = (lambda line: None) if args.quiet else print
-    archive = _archive(args.scenario, args.build_dir, echo=lambda line: echo(line) if args.quiet else
-                       print(line, file=sys.stderr))
-    summary = simulate(archive, out=args.out, trials=args.trials, resume=args.resume, echo=echo,
-                       progress=Progress(quiet=args.quiet), overrides=overrides, compact=args.compact)
+    archive = _archive(args.scenario, args.build_dir, echo=LOG.info)
+    summary = simulate(archive, out=args.out, trials=args.trials, resume=args.resume, echo=echo, warn=LOG.warning,
+                       progress=Progress(quiet=args.quiet), overrides=overrides, compact=args.compact,
+                       signals=not args.summary_only)
     return DIVERGED if args.fail_on_divergence and summary.get("diverging") else 0
 
 
@@ -111,12 +118,25 @@ def _sweep(args):
         from .sweep.dask_config import read_settings
 
         dask_config = read_settings(args.dask_config)
-    sweep = load_sweep(args.sweep)
-    archive = _archive(sweep.scenario_argument(), args.build_dir, echo=lambda line: print(line, file=sys.stderr))
+    from .catalog import find_sweep
+
+    sweep = load_sweep(find_sweep(args.sweep))
+    archive = _archive(sweep.scenario_argument(), args.build_dir, echo=LOG.info)
     points = plan(sweep, archive)
     records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, dask_config=dask_config)
-    return 1 if any(r["status"] == "failed" for r in records) else 0
+                        resume=args.resume, keep_signals=args.keep_signals, dask_config=dask_config)
+    if any(r["status"] == "failed" for r in records):
+        return 1
+    return DIVERGED if args.fail_on_divergence and any(r["status"] == "diverged" for r in records) else 0
+
+
+def _sweeps(args):
+    from . import catalog
+
+    rows = catalog.sweep_listing()
+    width = max((len(name) for name, _ in rows), default=4)
+    print("\n".join([f"{'name':<{width}}  question"] + [f"{name:<{width}}  {text}" for name, text in rows]))
+    return 0
 
 
 def _regress(args):
@@ -151,6 +171,10 @@ def parser():
     sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--build-dir", default=str(BUILD_DIR), help="where build outputs go (default: %(default)s)")
+    common.add_argument("-v", "--verbose", action="store_true", help="tell more on standard error (--log-level debug)")
+    common.add_argument("--log-level", choices=LOG_LEVELS, type=str.lower,
+                        help="what to tell on standard error: debug, info (the default: what is built), warning "
+                        "(--quiet) or error")
 
     build = sub.add_parser("build", parents=[common],
                            help="generate, compile and pack the FMUs and the scenario archives",
@@ -172,10 +196,15 @@ def parser():
     scenarios.set_defaults(run=_scenarios)
 
     show = sub.add_parser("show", parents=[common], help="list a scenario's parameters and trial settings",
-                          description="List the trial settings and every parameter of both FMUs of a scenario: "
-                          "the value it runs with (* where the scenario sets it), unit, range and description. "
-                          "These are the names --set takes.")
+                          description="List the trial settings and every parameter of both FMUs of a scenario, "
+                          "a vector on one line: the value it runs with (* where the scenario sets it), unit, "
+                          "range and description. These are the names --set takes (a vector's element as "
+                          "NAME[i]). A pattern that matches nothing names the closest names.")
     show.add_argument("scenario", help=scenario_help)
+    show.add_argument("pattern", nargs="?", help="only the names matching this glob, with or without their "
+                      "plant./controller./trials. (gamma, 'K*', 'plant.payload_*')")
+    show.add_argument("--json", action="store_true", help="as JSON: {name: {value, unit, min, max, description, "
+                      "set}}, a vector's value as a list")
     show.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
     show.set_defaults(run=_show)
 
@@ -189,7 +218,9 @@ def parser():
                               "joint's error passes {:g} deg.".format(*_divergence_limits()))
     simulate.add_argument("scenario", help=scenario_help)
     simulate.add_argument("--trials", type=int, help="number of trials (default: the scenario's)")
-    simulate.add_argument("--out", help="results folder (default: results/<scenario file name>)")
+    simulate.add_argument("--out", help="results folder (default: results/<scenario file name>, and with --set "
+                          "results/<scenario file name>-<values set>, e.g. results/ellipse-gamma=0.8, so that a "
+                          "variant never replaces the baseline; names past 40 characters end in a digest)")
     simulate.add_argument("--resume", action="store_true",
                           help="continue an interrupted run from its last complete trial")
     simulate.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
@@ -197,6 +228,9 @@ def parser():
     simulate.add_argument("--compact", action="store_true",
                           help="write each trial's signals as one compressed .npz (lossless; numpy.load reads it) "
                           "instead of CSV, about half the size")
+    simulate.add_argument("--summary-only", action="store_true",
+                          help="write no trial signals (nor the figures drawn from them): summary.json and the "
+                          "learning memories only (ellipse: 3.2 MB instead of 54.6 MB)")
     simulate.add_argument("--fail-on-divergence", action="store_true",
                           help=f"exit with status {DIVERGED} when the run looks divergent (see above)")
     simulate.set_defaults(run=_simulate)
@@ -208,7 +242,8 @@ def parser():
                            "(a row per point) and plots. Runs on a Dask LocalCluster, one single-threaded worker "
                            "process per core, or on the cluster at --scheduler. A point that fails is recorded "
                            "and the others go on (exit status 1 when any failed).")
-    sweep.add_argument("sweep", help="the sweep file (TOML; see README, Sweeps)")
+    sweep.add_argument("sweep", help="the sweep file (TOML; see README, Sweeps), or a name: ./NAME.toml if there, "
+                       "else a shipped sweep (ilc-fmi sweeps lists them)")
     sweep.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core; "
                        "0: run the points one after the other in this process, without Dask)")
     sweep.add_argument("--scheduler", metavar="ADDRESS",
@@ -220,7 +255,17 @@ def parser():
     sweep.add_argument("--out", help="the sweep's folder (default: results/sweeps/<sweep file name>)")
     sweep.add_argument("--resume", action="store_true",
                        help="skip the points that finished with the same values and archive; continue the rest")
+    sweep.add_argument("--keep-signals", action="store_true",
+                       help="keep every trial's signals in the points' folders (CSV, as simulate writes them); "
+                       "without it a point keeps its summary and learning memories only")
+    sweep.add_argument("--fail-on-divergence", action="store_true",
+                       help=f"exit with status {DIVERGED} when a point looks divergent (as simulate's)")
     sweep.set_defaults(run=_sweep)
+
+    sweeps = sub.add_parser("sweeps", help="list the shipped sweeps",
+                            description="List the example sweeps shipped with ilc-fmi, by name and the question "
+                            "each asks; ilc-fmi sweep NAME runs one.")
+    sweeps.set_defaults(run=_sweeps)
 
     regress = sub.add_parser("regress", parents=[common], help="compare FMU outputs with the committed references",
                              description="Run regression cases (regression/cases/*.toml: the plant alone in CS and "
@@ -245,6 +290,7 @@ def main(argv=None):
     from .ssp import ScenarioError
 
     args = parser().parse_args(argv)
+    _log_to_stderr(args)
     try:
         return args.run(args)
     except (UserError, ScenarioError, ReferenceError, ResultsError, TrialFailed, PlantBuildError,
@@ -263,6 +309,27 @@ def main(argv=None):
             ("simulate", "sweep") and "--resume" not in again.split() else ""
         print(f"\nilc-fmi: interrupted{hint}", file=sys.stderr)
         return 130
+
+
+LOG_LEVELS = ("debug", "info", "warning", "error")
+
+
+class _LogLines(logging.Formatter):
+    """Information as it is; a warning or an error as `ilc-fmi: warning: ...`."""
+
+    def format(self, record):
+        text = record.getMessage()
+        return text if record.levelno < logging.WARNING else f"ilc-fmi: {record.levelname.lower()}: {text}"
+
+
+def _log_to_stderr(args):
+    level = getattr(args, "log_level", None) or ("debug" if getattr(args, "verbose", False) else
+                                                  "warning" if getattr(args, "quiet", False) else "info")
+    handler = logging.StreamHandler(sys.stderr)  # the stderr of this call (a test's capture, too)
+    handler.setFormatter(_LogLines())
+    LOG.handlers = [handler]
+    LOG.setLevel(level.upper())
+    LOG.propagate = False
 
 
 def _version():

@@ -2,6 +2,7 @@
 
 import hashlib
 import json
+import re
 import sys
 import tempfile
 import time as clock
@@ -14,6 +15,7 @@ from . import report, results
 from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import read_memory
+from .eta import duration_text
 from .initial_state import at_rest, parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
@@ -33,20 +35,36 @@ STEP_TOLERANCE = 1e-5  # relative: a step this close to the reference's period i
 
 
 class Progress:
-    """A one-line progress bar on a terminal; nothing between trials when output is not a terminal."""
+    """A one-line progress bar on a terminal, with the time left in the run; nothing between trials when output
+    is not a terminal (the trial lines say how far the run is)."""
 
     def __init__(self, stream=None, quiet=False):
         self.stream = stream or sys.stderr
         self.live = self.stream.isatty() and not quiet
+        self.durations = []  # seconds of each trial this run has finished
 
-    def trial(self, label):
+    def trial(self, label, left=0):
+        """The bar of one trial, `left` trials to come after it: update(fraction done)."""
+        started = clock.perf_counter()
+        width = [0]
+
         def update(fraction):
-            if self.live:
+            elapsed = clock.perf_counter() - started
+            if fraction >= 1.0:
+                self.durations.append(elapsed)
+            if not self.live:
+                return
+            if fraction >= 1.0:
+                self.stream.write("\r" + " " * width[0] + "\r")
+            else:
+                this_trial = elapsed / fraction if fraction > 0 else 0.0  # at its pace so far
+                per_trial = np.mean(self.durations) if self.durations else this_trial
+                remaining = this_trial - elapsed + left * per_trial
                 bar = "#" * int(30 * fraction)
-                self.stream.write(f"\r{label} [{bar:<30}] {100 * fraction:5.1f}%")
-                if fraction >= 1.0:
-                    self.stream.write("\r" + " " * (len(label) + 40) + "\r")
-                self.stream.flush()
+                text = f"\r{label} [{bar:<30}] {100 * fraction:5.1f}%, {duration_text(remaining)} left"
+                width[0] = max(width[0], len(text))
+                self.stream.write(text)
+            self.stream.flush()
 
         return update
 
@@ -69,12 +87,36 @@ def _tool_path(q):
     return np.array(pose.map(len(q))(q.T)[0]).T
 
 
-def default_results_folder(archive):
-    """results/<archive's file name without .ssp>: a scenario is its file, not the name inside it."""
+def default_results_folder(archive, applied=None):
+    """results/<archive's file name without .ssp>: a scenario is its file, not the name inside it. With values
+    set over the archive's, results/<name>-<values set>, so that a variant never replaces the baseline."""
     stem = Path(archive).stem
     if not IDENTIFIER.fullmatch(stem):
         raise results.ResultsError(f"{archive}: cannot name a results folder after {stem!r}; give one with --out")
-    return Path("results") / stem
+    return Path("results") / (f"{stem}-{variant_name(applied)}" if applied else stem)
+
+
+VARIANT_NAME_MAX = 40
+
+
+def variant_name(applied):
+    """A folder name for the values set ({name: typed value}): readable (`gamma=0.8`, `Kp2=500`, joined by
+    `-` in name order), bounded (past VARIANT_NAME_MAX characters, cut and ended by a digest of all values
+    set) and deterministic (the same values give the same name, whatever their order on the command line)."""
+    keys = {name: name.partition(".")[2] for name in applied}
+    parts = []
+    for name in sorted(applied):
+        key = keys[name] if list(keys.values()).count(keys[name]) == 1 else name
+        value = applied[name]
+        text = str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float) else \
+            str(value)
+        parts.append(re.sub(r"[^A-Za-z0-9._=+-]", "", f"{key}={text}"))  # Kp[2] -> Kp2
+    name = "-".join(parts)
+    if len(name) <= VARIANT_NAME_MAX:
+        return name
+    digest = hashlib.sha256(json.dumps(applied, sort_keys=True).encode()).hexdigest()[:8]
+    head = name[:VARIANT_NAME_MAX - 9]
+    return f"{head.rsplit('-', 1)[0] if '-' in head else head}-{digest}"
 
 
 def _differences(summary, scenario, parameters):
@@ -134,6 +176,7 @@ class _Options:
     resume: bool
     chosen: bool  # the user named the results folder
     compact: bool  # trial signals as compressed .npz instead of CSV
+    signals: bool  # write each trial's signals at all (without: the summary and the memories only)
     plots: bool  # draw the run's figures at the end
     echo: object
     progress: Progress
@@ -141,13 +184,15 @@ class _Options:
 
 
 def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=None, overrides=None, warn=None,
-             compact=False, plots=True):
+             compact=False, plots=True, signals=True):
     """Run a scenario's trials; return the summary. Results go to `out` (default results/<archive name>).
 
     `overrides` ({name: text}, as `--set` takes them) are set over the archive's values; `warn`
     (default: standard error) hears that the run looks divergent; `compact` writes each trial's
     signals as one compressed .npz (lossless, numpy.load reads it) instead of CSV; without `plots`
-    the figures are left out (a sweep's points: they cost more than a short run's trials).
+    the figures are left out (a sweep's points: they cost more than a short run's trials); without
+    `signals` neither the trials' and the floor's signals nor the figures drawn from them are written,
+    only the summary and the learning memories.
     """
     archive = Path(archive)
     warn = warn or (lambda line: print(f"ilc-fmi: warning: {line}", file=sys.stderr))
@@ -160,9 +205,14 @@ def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=
         reference = read_reference(reference_path)
         reference = _check_time_grid(scenario, reference, archive)
         options = _Options(count=trials if trials is not None else scenario.trials.count, resume=resume,
-                           chosen=out is not None, compact=compact, plots=plots, echo=echo,
+                           chosen=out is not None, compact=compact, plots=plots and signals, signals=signals,
+                           echo=echo,
                            progress=progress or Progress(), warn=warn)
-        out = Path(out) if out is not None else default_results_folder(archive)
+        if out is None:
+            out = default_results_folder(archive, applied)
+            if applied:
+                echo(f"results go to {out} (named for the values set; --out chooses another folder)")
+        out = Path(out)
         with results.RunFolder(out) as folder:
             return _run(scenario, applied, reference, reference_path, folder, options)
 
@@ -183,6 +233,11 @@ def _run(scenario, applied, reference, reference_path, folder, options):
             raise results.ResultsError(f"{out}: the run being resumed writes its trials as "
                                        f"{'.npz' if summary.get('compact') else 'CSV'}; resume it "
                                        f"{'with' if summary.get('compact') else 'without'} --compact")
+        if summary.get("signals", True) != options.signals:
+            kept = summary.get("signals", True)
+            raise results.ResultsError(f"{out}: the run being resumed {'writes' if kept else 'does not write'} "
+                                       f"its trials' signals; resume it {'without' if kept else 'with'} "
+                                       "--summary-only")
     elif previous and not options.chosen and previous.get("archive") != str(archive.resolve()):
         raise results.ResultsError(f"{out}: holds the results of {previous.get('archive')}; give this run "
                                    "another folder with --out, or remove that one")
@@ -204,6 +259,7 @@ def _run(scenario, applied, reference, reference_path, folder, options):
         "step_size_s": reference.dt,
         "range_deg": np.degrees(np.ptp(reference.q_d, axis=0)).tolist(),
         "compact": options.compact,
+        "signals": options.signals,
         "trials": done,
     }
     folder.path("summary.json")
@@ -218,15 +274,17 @@ def _run(scenario, applied, reference, reference_path, folder, options):
             }
             try:
                 record = master.run_trial(k, dict(reference_parameter, **memory),
-                                          progress.trial(f"trial {k} ({k + 1} of {options.count})"),
+                                          progress.trial(f"trial {k} ({k + 1} of {options.count})",
+                                                         left=options.count - k - 1 + scenario.trials.floor),
                                           trial_start(scenario, reference, memory["memory_in"]))
             except TrialFailed as err:
                 summary["stopped"] = str(err)
                 results.write_summary(out, summary)
                 raise
             signals = results.signals_of(record, reference)
-            results.write_signals(folder.path(results.trial_file(out, k, options.compact).name), reference.time,
-                                  signals)
+            if options.signals:
+                results.write_signals(folder.path(results.trial_file(out, k, options.compact).name),
+                                      reference.time, signals)
             stats = dict(results.error_statistics(signals["e"]), **results.effort_statistics(signals),
                          **results.tool_error_statistics(tool_d, _tool_path(signals["q"])))
             summary["trials"].append({"trial": k, **stats})
@@ -246,8 +304,9 @@ def _run(scenario, applied, reference, reference_path, folder, options):
         if scenario.trials.floor:
             echo("floor: trial 0 with the plant's own inverse dynamics as feedforward ...")
             floor_signals = _run_floor(master, scenario, reference, reference_parameter, progress)
-            results.write_signals(folder.path("floor.npz" if options.compact else "floor.csv"), reference.time,
-                                  floor_signals)
+            if options.signals:
+                results.write_signals(folder.path("floor.npz" if options.compact else "floor.csv"),
+                                      reference.time, floor_signals)
             summary["floor"] = results.error_statistics(floor_signals["e"])
             results.write_summary(out, summary)
 

@@ -5,13 +5,11 @@ tables and arrays nest at most MAX_DEPTH deep. Whatever is wrong ends in one exc
 caller's class with a one-line message that names the file.
 """
 
-import sys
-
 from .files import read_regular_file
 
-if sys.version_info >= (3, 11):
+try:
     import tomllib
-else:  # pragma: no cover
+except ImportError:  # Python 3.10: the same parser, from PyPI
     import tomli as tomllib
 
 # No ilc-fmi file nests deeper than a table of tables of a list; tomllib recurses once per level and

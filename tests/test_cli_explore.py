@@ -2,6 +2,8 @@
 and output that tells the truth (trial counts, small numbers, divergence, Table III only where it belongs)."""
 
 import io
+import json
+import re
 import shutil
 
 import numpy as np
@@ -11,7 +13,8 @@ from scenario_builds import SHORT_SOURCE
 from ilc_fmi import results
 from ilc_fmi import simulate as simulate_module
 from ilc_fmi.cli import DIVERGED, main
-from ilc_fmi.overrides import SET_BY_THE_MASTER
+from ilc_fmi.eta import duration_text
+from ilc_fmi.overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
 from ilc_fmi.report import convergence_table, number
 from ilc_fmi.results import ResultsError
 from ilc_fmi.simulate import Progress, divergence, simulate
@@ -45,17 +48,59 @@ def test_show_lists_every_parameter_with_value_unit_range_and_description(full_b
     out = capsys.readouterr().out
     rows = {line.split()[0]: line for line in out.splitlines() if line.startswith("  plant.")
             or line.startswith("  controller.")}
-    assert "*0.25  1" in rows["controller.gamma"] and "[0, 10000]" in rows["controller.gamma"]
-    assert "*300  N.m/rad" in rows["controller.Kp[1]"] and "Proportional gain of joint 1" in rows["controller.Kp[1]"]
+    assert "*0.25  " in rows["controller.gamma"] and "[0, 10000]" in rows["controller.gamma"]
+    assert rows["controller.Kp"].split("]")[0].split()[1:] == ["*[300,", "250,", "200,", "150,", "50,", "40,", "20"]
+    assert "N.m/rad" in rows["controller.Kp"]  # a vector on one line
+    assert "Proportional gain of joint i" in rows["controller.Kp"]
     assert "[1, 100000]" in rows["plant.n_substeps"]
     assert "trials.count = 6" in out and "trials.paper_table_iii = true" in out
-    # every parameter of both FMUs, none that the master sets for each trial
+    assert len(out.splitlines()) < 100
+    # every parameter of both FMUs, none that the master sets for each trial, in the JSON as in the lines
+    assert main(["show", str(archive), "--json"]) == 0
+    described = json.loads(capsys.readouterr().out)
+    shown = described["parameters"]
+    # where a trial starts: the reference's first sample, and (ellipse starts settled) trial 0's q0, at rest
+    from ilc_fmi.reference_file import read_reference
+
+    reference = read_reference(full_build["reference"])
+    assert described["start"]["q_d"] == reference.q_d[0].tolist()
+    assert described["start"]["qd_d"] == reference.qd_d[0].tolist()
+    settled = described["start"]["settled_q0"]
+    assert len(settled) == 7 and max(abs(a - b) for a, b in zip(settled, reference.q_d[0])) < 0.1
+    assert f"trial 0 starts settled, at rest on q0 [{settled[0]:.6g}, " in out
+    assert set(shown) - {f"trials.{n}" for n in SETTABLE_TRIAL_SETTINGS} == set(rows)
     from fmpy import read_model_description
 
     for role, fmu in (("plant", full_build["plant"]), ("controller", full_build["controller"])):
-        names = {v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "parameter"}
-        shown = {k.split(".", 1)[1] for k in rows if k.startswith(role + ".")}
-        assert shown == names - SET_BY_THE_MASTER
+        variables = {v.name: v for v in read_model_description(str(fmu)).modelVariables
+                     if v.causality == "parameter"}
+        flat = {}
+        for name, row in shown.items():
+            if name.startswith(role + "."):
+                base = name.split(".", 1)[1]
+                values = row["value"] if isinstance(row["value"], list) else [row["value"]]
+                names = [f"{base}[{i}]" for i in range(1, len(values) + 1)] if isinstance(row["value"], list) \
+                    else [base]
+                flat.update(zip(names, values))
+        assert set(flat) == set(variables) - SET_BY_THE_MASTER
+    assert shown["controller.Kp"] == {"value": [300.0, 250.0, 200.0, 150.0, 50.0, 40.0, 20.0], "unit": "N.m/rad",
+                                      "min": 0.0, "max": None, "description": "Proportional gain of joint i",
+                                      "set": True}
+
+
+def test_show_filters_by_glob_and_suggests_the_closest_name(full_build, capsys):
+    archive = full_build["archive"]["ellipse"]
+    archive = str(alone(archive, archive.parent / "alone"))
+    assert main(["show", archive, "gamma*", "--json"]) == 0
+    assert set(json.loads(capsys.readouterr().out)["parameters"]) == {"controller.gamma", "controller.gamma_weight"}
+    assert main(["show", archive, "plant.payload_*"]) == 0
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.startswith("  plant.")]
+    assert names == ["plant.payload_mass", "plant.payload_x", "plant.payload_y", "plant.payload_z"]
+    assert main(["show", archive, "gama"]) == 1
+    assert capsys.readouterr().err == ("ilc-fmi: error: gama: no setting or parameter matches; did you mean "
+                                       "controller.gamma?\n")
+    assert main(["show", archive, "--set", "controller.gama=1"]) == 1
+    assert capsys.readouterr().err.strip().endswith("has no parameter 'gama'; did you mean gamma?")
 
 
 def test_set_gives_the_same_run_as_an_archive_with_those_values(make_short_archive, tmp_path):
@@ -115,6 +160,29 @@ def test_resume_compares_the_values_set_too(make_short_archive, tmp_path):
     assert [t["trial"] for t in resumed["trials"]] == [0, 1]
 
 
+def test_a_variant_goes_to_a_folder_named_for_its_values_beside_the_baseline(make_short_archive, tmp_path,
+                                                                              monkeypatch, capsys):
+    archive = alone(make_short_archive(), tmp_path / "alone")
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", str(archive), "--trials", "1"]) == 0
+    baseline = tmp_path / "results" / archive.stem
+    before = (baseline / "summary.json").read_bytes()
+    capsys.readouterr()
+    assert main(["simulate", str(archive), "--trials", "1", "--set", "controller.gamma=0.8",
+                 "--set", "controller.Kp[2]=500"]) == 0
+    variant = tmp_path / "results" / f"{archive.stem}-Kp2=500.0-gamma=0.8"
+    assert f"results go to {variant.relative_to(tmp_path)}" in capsys.readouterr().out
+    assert results.read_summary(variant)["overrides"] == {"controller.gamma": 0.8, "controller.Kp[2]": 500.0}
+    assert (baseline / "summary.json").read_bytes() == before
+    # The same values in another order: the same folder; many values: a bounded name, told apart by a digest.
+    assert simulate_module.default_results_folder(archive, {"controller.Kp[2]": 500.0, "controller.gamma": 0.8}) \
+        == variant.relative_to(tmp_path)
+    many = {f"controller.Kp[{i}]": 400.0 + i for i in range(1, 8)}
+    name = simulate_module.variant_name(many)
+    assert len(name) <= simulate_module.VARIANT_NAME_MAX and name.startswith("Kp1=401.0-Kp2=402.0-")
+    assert name != simulate_module.variant_name({**many, "controller.Kp[7]": 0.0})
+
+
 def test_simulate_takes_a_source_or_a_name_and_packs_it(full_build, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "mine.toml").write_text(SHORT_SOURCE.replace('name = "short"', 'name = "mine"'))
@@ -145,6 +213,27 @@ def test_a_divergent_run_warns_and_can_fail(make_short_archive, tmp_path, monkey
     assert status == DIVERGED and "above 1e-06 deg" in results.read_summary(tmp_path / "b")["diverging"]
 
 
+def test_log_level_and_verbose_choose_what_standard_error_tells(make_short_archive, tmp_path, monkeypatch, capsys):
+    archive = alone(make_short_archive(), tmp_path / "alone")
+    assert main(["show", str(archive), "gamma"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["show", str(archive), "gamma", "-v"]) == 0
+    assert capsys.readouterr().err == f"{archive}: {archive}, build folder {main_build_dir()}\n"
+    monkeypatch.setattr(simulate_module, "DIVERGENCE_BOUND_DEG", 1e-6)  # any error counts as runaway here
+    assert main(["simulate", str(archive), "--trials", "1", "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.startswith("ilc-fmi: warning: trial 0: max |e|")
+    assert main(["simulate", str(archive), "--trials", "1", "--out", str(tmp_path / "b"), "--log-level", "error"]) == 0
+    captured = capsys.readouterr()
+    assert "trial 0: max |e|" in captured.out and captured.err == ""
+
+
+def main_build_dir():
+    from ilc_fmi.build import BUILD_DIR
+
+    return BUILD_DIR
+
+
 def test_divergence_is_two_rises_running_beyond_the_draws_spread_or_a_runaway():
     def trials(*rms, worst=1.0):
         return [{"trial": k, "rms_all_deg": r, "max_abs_error_deg": [worst, 0.0]} for k, r in enumerate(rms)]
@@ -166,6 +255,8 @@ def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):
     screen = Terminal()
     simulate(make_short_archive(), out=tmp_path / "out", trials=2, echo=quiet, progress=Progress(screen))
     assert "trial 0 (1 of 2)" in screen.getvalue() and "trial 1 (2 of 2)" in screen.getvalue()
+    assert re.search(r"trial 0 \(1 of 2\) \[#* *\] +[0-9.]+%, [0-9]+ s left", screen.getvalue())  # the run's
+    assert duration_text(59.6) == "1 min 00 s" and duration_text(3725) == "1 h 02 min" and duration_text(4) == "4 s"
     silent = Terminal()
     simulate(make_short_archive(), out=tmp_path / "q", trials=1, echo=quiet, progress=Progress(silent, quiet=True))
     assert silent.getvalue() == ""
@@ -218,6 +309,27 @@ def test_compact_results_hold_the_same_numbers_in_half_the_space(make_short_arch
         simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet)
     resumed = simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, compact=True)
     assert [t["trial"] for t in resumed["trials"]] == [0, 1, 2]
+
+
+def test_summary_only_keeps_the_numbers_and_the_memories_and_resumes(make_short_archive, tmp_path, monkeypatch):
+    archive = alone(make_short_archive(), tmp_path / "alone")
+    full = simulate(archive, out=tmp_path / "full", trials=2, echo=quiet)
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", str(archive), "--trials", "2", "--out", "lean", "--summary-only", "--quiet"]) == 0
+    lean = results.read_summary(tmp_path / "lean")
+    assert lean["trials"] == full["trials"] and lean["signals"] is False
+    kept = sorted(p.name for p in (tmp_path / "lean").iterdir())
+    assert kept == [".ilc-fmi-run.json", "summary.json", "tau_ilc_001.npy", "tau_ilc_002.npy"]
+    for name in ("tau_ilc_001.npy", "tau_ilc_002.npy"):
+        assert (tmp_path / "lean" / name).read_bytes() == (tmp_path / "full" / name).read_bytes()
+    full_bytes = sum(p.stat().st_size for p in (tmp_path / "full").iterdir())
+    lean_bytes = sum(p.stat().st_size for p in (tmp_path / "lean").iterdir())
+    assert lean_bytes < 0.3 * full_bytes, (lean_bytes, full_bytes)
+    with pytest.raises(ResultsError, match="resume it with --summary-only"):
+        simulate(archive, out=tmp_path / "lean", trials=3, resume=True, echo=quiet)
+    resumed = simulate(archive, out=tmp_path / "lean", trials=3, resume=True, echo=quiet, signals=False)
+    assert [t["trial"] for t in resumed["trials"]] == [0, 1, 2]
+    assert resumed["trials"][:2] == full["trials"]
 
 
 def test_the_readme_lists_every_scenario_key():

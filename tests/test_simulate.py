@@ -17,7 +17,7 @@ class Interrupt:
         self.trial = trial
         self.count = 0
 
-    def trial_progress(self, label):
+    def trial_progress(self, label, left=0):
         index = self.count
         self.count += 1
 
@@ -29,7 +29,7 @@ class Interrupt:
 
 
 class Quiet:
-    def trial(self, label):
+    def trial(self, label, left=0):
         return lambda fraction: None
 
 

@@ -3,6 +3,7 @@ here, equal to `simulate` of each point; failures, a dying worker, resume after 
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -13,7 +14,10 @@ from pathlib import Path
 import pytest
 
 from ilc_fmi import results
-from ilc_fmi.cli import main
+from ilc_fmi import simulate as simulate_module
+from ilc_fmi.catalog import find_sweep
+from ilc_fmi.cli import DIVERGED, main
+from ilc_fmi.locations import SWEEP_DIR
 from ilc_fmi.simulate import simulate
 from ilc_fmi.sweep import SweepError, load_sweep, plan, run_sweep
 from ilc_fmi.sweep.table import read_table
@@ -22,7 +26,7 @@ pytest.importorskip("distributed")
 
 
 class Quiet:
-    def trial(self, label):
+    def trial(self, label, left=0):
         return lambda fraction: None
 
 
@@ -39,13 +43,14 @@ def sweep_file(folder, archive, body, name="study"):
     return path
 
 
-def serial(archive, overrides, out):
+def serial(archive, overrides, out, signals=False):
     return simulate(archive, out=out, echo=lambda line: None, progress=Quiet(), overrides=overrides,
-                    warn=lambda line: None, plots=False)
+                    warn=lambda line: None, plots=False, signals=signals)
 
 
 def same_run(a, b):
-    """Two results folders hold the same run, file for file, bit for bit."""
+    """Two results folders hold the same run, file for file, bit for bit (the memories, and the trials' signals
+    where they were kept)."""
     names = sorted(p.name for p in Path(a).glob("trial_*.csv")) + sorted(p.name for p in Path(a).glob("tau_ilc_*"))
     assert names and names == sorted(p.name for p in Path(b).glob("trial_*.csv")) + sorted(
         p.name for p in Path(b).glob("tau_ilc_*"))
@@ -99,6 +104,7 @@ trials = 2
     lines = []
     records = run_sweep(sweep, points, archive, out=tmp_path / "out", workers=2, echo=lines.append)
     assert [r["status"] for r in records] == ["done", "failed", "done", "failed"]
+    assert not list((tmp_path / "out" / points[0].folder).glob("trial_*"))  # signals only when asked
     assert "Nyquist" in records[1]["message"] and len(set(r["worker"] for r in records)) == 2
     for point in (points[0], points[2]):
         serial(archive, point.overrides, tmp_path / "serial" / point.folder)
@@ -166,13 +172,14 @@ def test_resume_after_killing_the_sweep_skips_the_finished_points(archive, tmp_p
 def test_workers_0_runs_the_points_here_and_resume_runs_nothing_twice(archive, tmp_path, capsys):
     path = sweep_file(tmp_path, archive, 'trials = 1\n[grid]\n"plant.payload_mass" = [1.0]\n')
     out = tmp_path / "out"
-    assert main(["sweep", str(path), "--workers", "0", "--out", str(out)]) == 0
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--keep-signals"]) == 0
     assert "[1/1] point_0000 plant.payload_mass=1: 1 trials" in capsys.readouterr().out
+    assert (out / "point_0000" / "trial_000.csv").is_file()
     assert [row["status"] for row in read_table(out / "points.csv")] == ["done"]
-    assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--resume"]) == 0
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--resume", "--keep-signals"]) == 0
     text = capsys.readouterr().out
     assert "1 finished before" in text and "[1/1]" not in text
-    serial(archive, {"trials.count": "1", "plant.payload_mass": "1.0"}, tmp_path / "serial")
+    serial(archive, {"trials.count": "1", "plant.payload_mass": "1.0"}, tmp_path / "serial", signals=True)
     same_run(out / "point_0000", tmp_path / "serial")
 
 
@@ -250,3 +257,35 @@ def test_unknown_scenario_and_bad_toml(tmp_path, capsys):
     path.write_text("scenario = \n")
     with pytest.raises(SweepError, match=f"{path}: not valid TOML"):
         load_sweep(path)
+
+
+def test_a_diverged_point_can_fail_the_sweep_and_each_line_gives_the_points_own_time(archive, tmp_path,
+                                                                                      monkeypatch, capsys):
+    path = sweep_file(tmp_path, archive, 'trials = 1\n[grid]\n"plant.payload_mass" = [0.0, 1.0]\n')
+    monkeypatch.setattr(simulate_module, "DIVERGENCE_BOUND_DEG", 1e-6)  # any error counts as runaway here
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "a")]) == 0
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(tmp_path / "b"), "--fail-on-divergence"]) \
+        == DIVERGED
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[")]
+    records = json.loads((tmp_path / "b" / "sweep.json").read_text())["points"]
+    assert [r["status"] for r in records] == ["diverged", "diverged"]
+    shown = [re.search(r"\[([0-9.]+) s(; [0-9]+ s left)?\]$", line) for line in lines]
+    assert [m.group(1) for m in shown] == [f"{r['seconds']:.1f}" for r in records]  # each point's own run time
+    assert shown[0].group(2) and not shown[1].group(2)  # then the time the sweep has left, until the last
+
+
+def test_shipped_sweeps_resolve_by_name_and_a_local_file_comes_first(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert find_sweep("gamma_kp") == SWEEP_DIR / "gamma_kp.toml"
+    assert load_sweep(find_sweep("gamma_kp")).axis_names() == ["controller.gamma", "scale(controller.Kp)"]
+    (tmp_path / "gamma_kp.toml").write_text('scenario = "ellipse"\n')
+    assert find_sweep("gamma_kp") == Path("gamma_kp.toml")
+    assert main(["sweeps"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    assert listed[0].split() == ["name", "question"]
+    assert [line.split()[0] for line in listed[1:]] == ["gamma_kp", "seeds_payload"]
+    assert "Which learning gain and which PD stiffness" in listed[1]
+    assert main(["sweep", "nosuch", "--workers", "0"]) == 1
+    err = capsys.readouterr().err
+    assert err == "ilc-fmi: error: nosuch: no such sweep here or among the shipped ones (gamma_kp, seeds_payload)\n"

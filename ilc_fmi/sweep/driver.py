@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from .. import results
+from ..eta import duration_text, time_left
 from ..files import read_regular_file, write_atomically
 from ..state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
 from .execute import OnDask, Serial, run_point, unpack_point
@@ -38,8 +39,11 @@ def default_folder(sweep):
 
 
 def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, resume=False, echo=print,
-              task=run_point, plot=True, dask_config=None):
+              task=run_point, plot=True, keep_signals=False, dask_config=None):
     """Run `points` (from `plan`) of `sweep` on `archive`; return the points' records in plan order.
+
+    A point's folder holds its summary and learning memories, and with `keep_signals` its trials'
+    signals too (CSV, as `simulate` writes them).
 
     `workers` 0 runs the points one after the other in this process, without Dask; otherwise a
     LocalCluster of `workers` processes (default: one per core), or the cluster at `scheduler`;
@@ -49,12 +53,13 @@ def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, re
     out.mkdir(parents=True, exist_ok=True)
     lock = results._lock_folder(out)
     try:
-        return _run(sweep, points, Path(archive), out, workers, scheduler, resume, echo, task, plot, dask_config)
+        return _run(sweep, points, Path(archive), out, workers, scheduler, resume, echo, task, plot, keep_signals,
+                    dask_config)
     finally:
         results._unlock_folder(lock)
 
 
-def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, plot, dask_config):
+def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, plot, keep_signals, dask_config):
     previous = _read_state(out) if resume else {}
     records, jobs = [], []
     data = archive.read_bytes()
@@ -78,7 +83,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
             continue
         records.append(record)
         continue_run = resume and same_run
-        jobs.append((point.folder, (shipped, str(folder), point.overrides, continue_run, ship_back)))
+        jobs.append((point.folder, (shipped, str(folder), point.overrides, continue_run, ship_back, keep_signals)))
     skipped = len(points) - len(jobs)
     state = {"sweep": str(sweep.path), "archive": archive.name, "axes": sweep.axis_names(),
              "random": bool(sweep.random_count), "points": records}
@@ -103,7 +108,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
             if n == len(jobs) or time.perf_counter() - written >= WRITE_INTERVAL:
                 _write(out, state, sweep)
                 written = time.perf_counter()
-            echo(_progress_line(n, len(jobs), record, started))
+            echo(_progress_line(n, len(jobs), record, time.perf_counter() - started))
     failed = sum(r["status"] == "failed" for r in records)
     diverged = sum(r["status"] == "diverged" for r in records)
     if plot and any(r["trials"] for r in records):
@@ -116,10 +121,14 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
     return records
 
 
-def _progress_line(n, total, record, started):
+def _progress_line(n, total, record, elapsed):
+    """One finished point, n of total, `elapsed` seconds into the sweep; [s] is the point's own run time, as a
+    trial's in `simulate`, then the time the sweep has left at its pace so far."""
     values = ", ".join(f"{name}={_short(value)}" for name, value in record["values"].items())
     head = f"[{n}/{total}] {record['point']} {values}: "
-    elapsed = f" [{time.perf_counter() - started:.1f} s]"
+    times = [f"{record['seconds']:.1f} s"] if record.get("seconds") is not None else []
+    times += [f"{duration_text(time_left(elapsed, n, total))} left"] if n < total else []
+    elapsed = f" [{'; '.join(times)}]" if times else ""
     if record["status"] == "failed":
         return head + f"failed: {record['message']}" + elapsed
     final = record["trials"][-1]["rms_all_deg"] if record["trials"] else float("nan")
