@@ -108,8 +108,8 @@ def _trials_shown(curves):
     return shown
 
 
-def plot_run(out, summary, curves):
-    """Write the figures PLOTS into `out`."""
+def plot_run(folder, summary, curves):
+    """Write the figures PLOTS into `folder` (a RunFolder: each replaced atomically, no link followed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -129,7 +129,7 @@ def plot_run(out, summary, curves):
 
     def save(fig, file):
         fig.tight_layout()
-        fig.savefig(out / file, dpi=110)
+        folder.write(file, lambda f: fig.savefig(f, format="png", dpi=110))
         plt.close(fig)
 
     def joint_figure(file, title, curves_by_joint, ylabel):

@@ -9,34 +9,44 @@
 Every file is written to a temporary name and renamed, so an interrupted run leaves only
 complete files; a trial counts as complete once its entry is in summary.json.
 
-A run owns its folder (`RunFolder`): it holds a lock on it while it writes, so a second run into
-the same folder is refused; it records each file in the manifest before writing it; and a new
-run deletes only the files the manifest lists. A file with one of a run's names that no run
-wrote (a user's own `summary.json`, say) makes the run refuse the folder instead of replacing it.
+A run owns its folder (`RunFolder`, by the rule of `owned_folder`): it holds a lock on it while it
+writes, so a second run into the same folder is refused; it records each file in the manifest
+before writing it; and a new run deletes only the files the manifest lists that have a run's
+names. A file with one of a run's names that no run wrote (a user's own `summary.json`, say)
+makes the run refuse the folder instead of replacing it.
 """
 
-import errno
+import io
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from .files import read_regular_file, write_atomically
+from .owned_folder import MANIFEST as MANIFEST
+from .owned_folder import OwnedFolder, ResultsError
 from .report import PLOTS
 from .robot.data import N_JOINTS
 
 SIGNALS = ("q_d", "q", "qd", "e", "tau", "tau_id", "tau_fb", "tau_ilc")
 
 
-def trial_file(out, trial, compact=False):
+def trial_name(trial, compact=False):
     """The signals of `trial`: CSV, or with `compact` a compressed NumPy archive (numpy.load reads it)."""
-    return Path(out) / f"trial_{trial:03d}.{'npz' if compact else 'csv'}"
+    return f"trial_{trial:03d}.{'npz' if compact else 'csv'}"
+
+
+def memory_name(trial):
+    """The learning memory that `trial` reads (trial 0 reads none)."""
+    return f"tau_ilc_{trial:03d}.npy"
+
+
+def trial_file(out, trial, compact=False):
+    return Path(out) / trial_name(trial, compact)
 
 
 def memory_path(out, trial):
-    """The learning memory that `trial` reads (trial 0 reads none)."""
-    return Path(out) / f"tau_ilc_{trial:03d}.npy"
+    return Path(out) / memory_name(trial)
 
 
 def _columns(signal):
@@ -55,28 +65,37 @@ def signals_of(record, reference):
     return signals
 
 
-def write_signals(path, time, signals):
-    """The signals (N, 7 each) and time as CSV, or as compressed .npz (arrays `time`, `q_d`, ...) by the suffix."""
-    if Path(path).suffix == ".npz":
+def signals_writer(name, time, signals):
+    """write(binary file) for the signals (N, 7 each) and time as CSV, or as compressed .npz (arrays `time`,
+    `q_d`, ...), by the suffix of `name`."""
+    if Path(name).suffix == ".npz":
         arrays = {"time": np.asarray(time), **{s: np.asarray(signals[s]) for s in SIGNALS}}
-        write_atomically(path, lambda f: np.savez_compressed(f, **arrays))
-        return
+        return lambda f: np.savez_compressed(f, **arrays)
     header = ",".join(["time"] + [c for s in SIGNALS for c in _columns(s)])
     data = np.column_stack([time] + [signals[s] for s in SIGNALS])
-    write_atomically(path, lambda f: np.savetxt(f, data, delimiter=",", header=header, comments="", fmt="%.12g"))
+    return lambda f: np.savetxt(f, data, delimiter=",", header=header, comments="", fmt="%.12g")
+
+
+def write_signals(path, time, signals):
+    write_atomically(path, signals_writer(path, time, signals))
+
+
+def parse_signals(data, name):
+    """The (N, 7) signals of a trial file's bytes (CSV or .npz, by the suffix of `name`), and its time column."""
+    if Path(name).suffix == ".npz":
+        with np.load(io.BytesIO(data), allow_pickle=False) as arrays:
+            return arrays["time"], {s: arrays[s] for s in SIGNALS}
+    with io.StringIO(data.decode()) as f:
+        header = f.readline().strip().split(",")
+        table = np.loadtxt(f, delimiter=",", ndmin=2)
+    column = {name: i for i, name in enumerate(header)}
+    signals = {s: table[:, [column[c] for c in _columns(s)]] for s in SIGNALS}
+    return table[:, 0], signals
 
 
 def read_signals(path):
     """The (N, 7) signals of a trial file (CSV or .npz) by name, and its time column."""
-    if Path(path).suffix == ".npz":
-        with np.load(path, allow_pickle=False) as arrays:
-            return arrays["time"], {s: arrays[s] for s in SIGNALS}
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-        data = np.loadtxt(f, delimiter=",", ndmin=2)
-    column = {name: i for i, name in enumerate(header)}
-    signals = {s: data[:, [column[c] for c in _columns(s)]] for s in SIGNALS}
-    return data[:, 0], signals
+    return parse_signals(Path(path).read_bytes(), path)
 
 
 def error_statistics(e):
@@ -91,19 +110,16 @@ def error_statistics(e):
     }
 
 
-class ResultsError(Exception):
-    """A results folder that this run cannot use; the message names it and says why."""
-
-
-MANIFEST = ".ilc-fmi-run.json"
 # what a run writes
 OUTPUT_PATTERNS = ("trial_*.csv", "trial_*.npz", "tau_ilc_*.npy", "floor.csv", "floor.npz", "summary.json") + PLOTS
 MAX_JSON_BYTES = 64 << 20
+MAX_TRIAL_BYTES = 1 << 31
 
 
-def _read_json(path):
+def _read_json(read, path):
+    """JSON from read(path's name, limit), None where there is no such file."""
     try:
-        return json.loads(read_regular_file(path, MAX_JSON_BYTES))
+        return json.loads(read(MAX_JSON_BYTES))
     except FileNotFoundError:
         return None
     except OSError as err:
@@ -128,120 +144,53 @@ def tool_error_statistics(tool_d, tool):
 
 
 def read_summary(out):
-    summary = _read_json(Path(out) / "summary.json")
+    """summary.json of the results folder `out` (a path, or the RunFolder being written), None if absent."""
+    if isinstance(out, RunFolder):
+        path, summary = out.path / "summary.json", _read_json(lambda limit: out.read("summary.json", limit),
+                                                              out.path / "summary.json")
+    else:
+        path = Path(out) / "summary.json"
+        summary = _read_json(lambda limit: read_regular_file(path, limit), path)
     if summary is not None and not (isinstance(summary, dict) and isinstance(summary.get("trials"), list)):
-        raise ResultsError(f"{Path(out) / 'summary.json'}: not an ilc-fmi summary; remove it or choose another --out")
+        raise ResultsError(f"{path}: not an ilc-fmi summary; remove it or choose another --out")
     return summary
 
 
-def write_summary(out, summary):
+def summary_writer(summary):
     text = json.dumps(summary, indent=1) + "\n"
-    write_atomically(Path(out) / "summary.json", lambda f: f.write(text.encode()))
+    return lambda f: f.write(text.encode())
 
 
-def completed_trials(out, summary):
-    """Trials of `summary` whose files are all in place, in order, up to the first gap."""
+def write_summary(folder, summary):
+    folder.write("summary.json", summary_writer(summary))
+
+
+def completed_trials(folder, summary):
+    """Trials of `summary` whose files are all in `folder` (a RunFolder), in order, up to the first gap."""
     done = []
+    compact = (summary or {}).get("compact", False)
     for entry in (summary or {}).get("trials", []):
         k = entry["trial"]
-        compact = (summary or {}).get("compact", False)
-        if k != len(done) or not trial_file(out, k, compact).is_file() or not memory_path(out, k + 1).is_file():
+        if k != len(done) or not folder.is_file(trial_name(k, compact)) or not folder.is_file(memory_name(k + 1)):
             break
         done.append(entry)
     return done
 
 
-class RunFolder:
+class RunFolder(OwnedFolder):
     """A results folder while one run writes it: locked, with a manifest of what the run wrote.
 
     Use as a context manager; `previous` is the manifest found on entry (None in a new folder).
+    `within` (a files.Folder) opens it inside that folder, as a sweep does its points.
     """
 
-    def __init__(self, out):
-        self.out = Path(out)
-        self.manifest_path = self.out / MANIFEST
-        self.manifest = None
-        self.previous = None
-        self._lock = None
+    def __init__(self, out, within=None):
+        super().__init__(out, OUTPUT_PATTERNS, within=within)
 
-    def __enter__(self):
-        self.out.mkdir(parents=True, exist_ok=True)
-        self._lock = _lock_folder(self.out)
-        try:
-            self.previous = _read_json(self.manifest_path)
-            if self.previous is not None and not (isinstance(self.previous, dict)
-                                                  and isinstance(self.previous.get("files"), list)):
-                raise ResultsError(f"{self.manifest_path}: not an ilc-fmi manifest; remove it or choose another --out")
-            owned = set(self.previous["files"]) if self.previous else set()
-            for pattern in OUTPUT_PATTERNS:
-                for path in sorted(self.out.glob(pattern)):
-                    if path.name not in owned:
-                        raise ResultsError(f"{path}: not written by an ilc-fmi run, and a run would replace it; "
-                                           "choose another --out (or move the file)")
-        except BaseException:
-            self.__exit__()
-            raise
-        return self
-
-    def __exit__(self, *exc):
-        if self._lock is not None:
-            _unlock_folder(self._lock)
-            self._lock = None
+    @property
+    def out(self):
+        return self.path
 
     def start(self, archive, digest, keep_previous):
         """Begin this run's manifest; without `keep_previous`, first delete what the previous run wrote."""
-        files = []
-        if self.previous:
-            if keep_previous:
-                files = list(self.previous["files"])
-            else:
-                for name in self.previous["files"]:
-                    if Path(name).name == name:  # a bare file name, as written; anything else is not ours
-                        (self.out / name).unlink(missing_ok=True)
-        self.manifest = {"archive": str(Path(archive).resolve()), "digest": digest, "files": files}
-        self._write_manifest()
-
-    def path(self, name):
-        """The path for the output `name`, recorded in the manifest before anything is written to it."""
-        if name not in self.manifest["files"]:
-            self.manifest["files"].append(name)
-            self._write_manifest()
-        return self.out / name
-
-    def _write_manifest(self):
-        text = json.dumps(self.manifest, indent=1) + "\n"
-        write_atomically(self.manifest_path, lambda f: f.write(text.encode()))
-
-
-def _lock_folder(out):
-    """An exclusive lock on the folder, released when the process ends however it ends."""
-    try:
-        import fcntl
-    except ImportError:  # Windows: a lock file, locked with msvcrt
-        import msvcrt
-
-        handle = open(out / ".ilc-fmi.lock", "a+b")  # noqa: SIM115  (held for the run)
-        try:
-            msvcrt.locking(handle.fileno(), msvcrt.LK_NBLCK, 1)
-        except OSError:
-            handle.close()
-            raise ResultsError(f"{out}: another ilc-fmi run is writing here; wait for it or choose another --out") \
-                from None
-        return handle
-    fd = os.open(out, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError as err:
-        os.close(fd)
-        if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-            raise ResultsError(f"{out}: another ilc-fmi run is writing here; wait for it or choose another --out") \
-                from None
-        raise
-    return fd
-
-
-def _unlock_folder(lock):
-    if isinstance(lock, int):
-        os.close(lock)  # closing the descriptor releases the flock
-    else:
-        lock.close()
+        super().start(keep_previous, archive=str(Path(archive).resolve()), digest=digest)

@@ -13,7 +13,7 @@ import numpy as np
 from . import report, results
 from .catalog import parameters_used
 from .controller import resample
-from .controller.memory import read_memory
+from .controller.memory import parse_memory
 from .initial_state import at_rest, parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
@@ -163,15 +163,42 @@ def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=
                            progress=progress or Progress(), warn=warn)
         out = Path(out) if out is not None else default_results_folder(archive)
         with results.RunFolder(out) as folder:
-            return _run(scenario, applied, reference, reference_path, folder, options)
+            return _run(scenario, applied, reference, reference_path, folder, _Memories(folder, work), options)
 
 
-def _run(scenario, applied, reference, reference_path, folder, options):
+class _Memories:
+    """The learning memories of a run: the controller reads and writes them in a private folder, and each
+    one it writes is copied into the results folder through the folder's own rule."""
+
+    def __init__(self, folder, work):
+        self.folder, self.staged = folder, Path(work) / "memories"
+        self.staged.mkdir()
+
+    def path(self, trial):
+        return str(self.staged / results.memory_name(trial))
+
+    def take_in(self, trial, n_samples):
+        """The results folder's memory for `trial`, checked, where the controller reads it."""
+        name, read = results.memory_name(trial), []
+        parse_memory(lambda limit: read.append(self.folder.read(name, limit)) or read[0], n_samples,
+                     self.folder.out / name)
+        Path(self.path(trial)).write_bytes(read[0])
+
+    def keep(self, trial):
+        """The memory the controller wrote for `trial` into the results folder; the one before it is let go."""
+        staged = Path(self.path(trial))
+        if staged.is_file():
+            data = staged.read_bytes()
+            self.folder.write(results.memory_name(trial), lambda f: f.write(data))
+        Path(self.path(trial - 1)).unlink(missing_ok=True)
+
+
+def _run(scenario, applied, reference, reference_path, folder, memories, options):
     out, archive, echo, progress = folder.out, scenario.archive, options.echo, options.progress
     previous = folder.previous
     parameters = {role: parameters_used(unit) for role, unit in scenario.units.items()}
     digest = _run_digest(scenario, applied)
-    summary = results.read_summary(out) if options.resume and previous else None
+    summary = results.read_summary(folder) if options.resume and previous else None
     if summary is not None:
         _check_resume(summary, scenario, parameters, digest, out)
         if summary.get("compact", False) != options.compact:
@@ -182,8 +209,9 @@ def _run(scenario, applied, reference, reference_path, folder, options):
         raise results.ResultsError(f"{out}: holds the results of {previous.get('archive')}; give this run "
                                    "another folder with --out, or remove that one")
     folder.start(archive, digest, keep_previous=summary is not None)
-    done = results.completed_trials(out, summary)
+    done = results.completed_trials(folder, summary)
     if done:
+        memories.take_in(len(done), len(reference))
         echo(f"resuming {scenario.name} after trial {done[-1]['trial']} ({out})")
     summary = {
         "scenario": archive.stem,
@@ -201,38 +229,37 @@ def _run(scenario, applied, reference, reference_path, folder, options):
         "compact": options.compact,
         "trials": done,
     }
-    folder.path("summary.json")
+    folder.record("summary.json")
     reference_parameter = {"reference": str(reference_path)}
     tool_d = _tool_path(reference.q_d)
     with Master(scenario, reference.time) as master:
         for k in range(len(done), options.count):
             started = clock.perf_counter()
-            memory = {
-                "memory_in": str(results.memory_path(out, k)) if k > 0 else "",
-                "memory_out": str(folder.path(results.memory_path(out, k + 1).name)),
-            }
+            folder.record(results.memory_name(k + 1))
+            memory = {"memory_in": memories.path(k) if k > 0 else "", "memory_out": memories.path(k + 1)}
             try:
                 record = master.run_trial(k, dict(reference_parameter, **memory),
                                           progress.trial(f"trial {k} ({k + 1} of {options.count})"),
                                           trial_start(scenario, reference, memory["memory_in"]))
             except TrialFailed as err:
                 summary["stopped"] = str(err)
-                results.write_summary(out, summary)
+                results.write_summary(folder, summary)
                 raise
+            memories.keep(k + 1)
             signals = results.signals_of(record, reference)
-            results.write_signals(folder.path(results.trial_file(out, k, options.compact).name), reference.time,
-                                  signals)
+            name = results.trial_name(k, options.compact)
+            folder.write(name, results.signals_writer(name, reference.time, signals))
             stats = dict(results.error_statistics(signals["e"]), **results.effort_statistics(signals),
                          **results.tool_error_statistics(tool_d, _tool_path(signals["q"])))
             summary["trials"].append({"trial": k, **stats})
-            results.write_summary(out, summary)
+            results.write_summary(folder, summary)
             worst = int(np.argmax(stats["max_abs_error_deg"]))
             echo(f"trial {k}: max |e| {report.number(stats['max_abs_error_deg'][worst])} deg (joint {worst + 1}), "
                  f"RMS {report.number(stats['rms_all_deg'])} deg [{clock.perf_counter() - started:.1f} s]")
             why = divergence(summary["trials"])
             if why and why != summary.get("diverging"):
                 summary["diverging"] = why
-                results.write_summary(out, summary)
+                results.write_summary(folder, summary)
                 options.warn(why)
             criterion = scenario.trials.stop_max_error_deg
             if criterion and max(stats["max_abs_error_deg"]) < criterion:
@@ -241,10 +268,10 @@ def _run(scenario, applied, reference, reference_path, folder, options):
         if scenario.trials.floor:
             echo("floor: trial 0 with the plant's own inverse dynamics as feedforward ...")
             floor_signals = _run_floor(master, scenario, reference, reference_parameter, progress)
-            results.write_signals(folder.path("floor.npz" if options.compact else "floor.csv"), reference.time,
-                                  floor_signals)
+            name = "floor.npz" if options.compact else "floor.csv"
+            folder.write(name, results.signals_writer(name, reference.time, floor_signals))
             summary["floor"] = results.error_statistics(floor_signals["e"])
-            results.write_summary(out, summary)
+            results.write_summary(folder, summary)
 
     if options.plots:
         _plot(folder, summary, reference, tool_d, options)
@@ -256,17 +283,20 @@ def _run(scenario, applied, reference, reference_path, folder, options):
 
 
 def _plot(folder, summary, reference, tool_d, options):
-    out = folder.out
     for name in report.PLOTS:
-        folder.path(name)
+        folder.record(name)
     options.echo(f"plots: {', '.join(report.PLOTS)} ...")
-    first = _load_signals(out, summary["trials"][0]["trial"], options.compact)
-    last = _load_signals(out, summary["trials"][-1]["trial"], options.compact)
-    learned = {e["trial"]: read_memory(results.memory_path(out, e["trial"]), len(reference))
-               for e in summary["trials"] if e["trial"] > 0}
+    first = _load_signals(folder, summary["trials"][0]["trial"], options.compact)
+    last = _load_signals(folder, summary["trials"][-1]["trial"], options.compact)
+
+    def learned_by(trial):
+        name = results.memory_name(trial)
+        return parse_memory(lambda limit: folder.read(name, limit), len(reference), folder.out / name)
+
+    learned = {e["trial"]: learned_by(e["trial"]) for e in summary["trials"] if e["trial"] > 0}
     curves = report.RunCurves(time=reference.time, q_d=reference.q_d, first=first, last=last, tau_ilc=learned,
                               tool_d=tool_d, tool={s["trial"]: _tool_path(s["q"]) for s in (first, last)})
-    report.plot_run(out, summary, curves)
+    report.plot_run(folder, summary, curves)
 
 
 def plant_model_as_nominal(scenario):
@@ -300,6 +330,7 @@ def _run_floor(master, scenario, reference, reference_parameter, progress):
     return results.signals_of(record, reference)
 
 
-def _load_signals(out, trial, compact):
-    _, signals = results.read_signals(results.trial_file(out, trial, compact))
+def _load_signals(folder, trial, compact):
+    name = results.trial_name(trial, compact)
+    _, signals = results.parse_signals(folder.read(name, results.MAX_TRIAL_BYTES), name)
     return dict(signals, trial=trial)

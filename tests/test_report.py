@@ -52,5 +52,7 @@ def test_a_hundred_trials_still_draw_readable_figures(tmp_path):
                               tool={0: np.zeros((samples, 3)), n - 1: np.zeros((samples, 3))})
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # matplotlib warns when a legend or the ticks no longer fit
-        report.plot_run(tmp_path, {"scenario": "many", "settings": {}, "trials": trials}, curves)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(report.PLOTS)
+        with results.RunFolder(tmp_path) as folder:
+            folder.start("many.ssp", "", keep_previous=False)
+            report.plot_run(folder, {"scenario": "many", "settings": {}, "trials": trials}, curves)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(report.PLOTS + (results.MANIFEST,))

@@ -27,10 +27,20 @@ class LearningMemoryError(ValueError):
     """A memory file that cannot be used; the message names the file and the problem."""
 
 
+def memory_bytes(n_samples):
+    """The largest memory file of n_samples."""
+    return MAX_HEADER_BYTES + 8 * N_JOINTS * n_samples
+
+
 def read_memory(path, n_samples):
     """tau_ilc from a memory file, checked against the reference length n_samples."""
+    return parse_memory(lambda limit: read_regular_file(path, limit), n_samples, path)
+
+
+def parse_memory(read, n_samples, path):
+    """tau_ilc from read(the largest size allowed) -> the bytes of the memory file `path`, checked as read_memory."""
     try:
-        data = read_regular_file(path, MAX_HEADER_BYTES + 8 * N_JOINTS * n_samples)
+        data = read(memory_bytes(n_samples))
     except FileNotFoundError:
         raise LearningMemoryError(f"{path}: learning memory not found") from None
     except OSError as err:

@@ -3,7 +3,10 @@
 The sweep's folder holds `points.csv` (see `table`), `sweep.json` (each point's values, digest,
 status and trial statistics: what `--resume` reads), one results folder per point
 (`point_0000/` ..., as `ilc-fmi simulate --out` writes it) and the plots (see `plots`). A sweep
-holds a lock on its folder while it runs. Both files are rewritten as points finish (at most
+takes its folder as a run does (`owned_folder`): locked while it runs, with a manifest of the
+files it wrote, and refused where a file with one of its names is not its own or a `point_*`
+entry is not a folder; a point that comes back from a remote worker is unpacked into its folder
+by the same rule (`execute.unpack_point`). Both files are rewritten as points finish (at most
 once a second), so a sweep that is stopped keeps the points that finished up to a second before;
 a finished point that missed the record is found complete in its folder and costs no trial again.
 
@@ -19,12 +22,16 @@ import time
 from pathlib import Path
 
 from .. import results
-from ..files import write_atomically
+from ..owned_folder import OwnedFolder
 from .execute import OnDask, Serial, run_point, unpack_point
-from .table import write_table
+from .plots import PLOTS
+from .table import table_writer
 
 STATE = "sweep.json"
 TABLE = "points.csv"
+OUTPUTS = (STATE, TABLE) + PLOTS  # what a sweep writes into its folder, besides the points' folders
+POINT_FOLDERS = ("point_*",)
+MAX_STATE_BYTES = 256 << 20
 # sweep.json and points.csv are rewritten whole (a few ms per hundred points): at most once a second,
 # and after the last point, so that a sweep of thousands of short points does not wait on them
 WRITE_INTERVAL = 1.0
@@ -42,16 +49,14 @@ def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, re
     LocalCluster of `workers` processes (default: one per core), or the cluster at `scheduler`.
     """
     out = Path(out) if out is not None else default_folder(sweep)
-    out.mkdir(parents=True, exist_ok=True)
-    lock = results._lock_folder(out)
-    try:
-        return _run(sweep, points, Path(archive), out, workers, scheduler, resume, echo, task, plot)
-    finally:
-        results._unlock_folder(lock)
+    with OwnedFolder(out, OUTPUTS, subfolders=POINT_FOLDERS) as owned:
+        owned.start(keep_previous=resume, sweep=str(sweep.path), archive=Path(archive).name)
+        return _run(sweep, points, Path(archive), owned, workers, scheduler, resume, echo, task, plot)
 
 
-def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, plot):
-    previous = _read_state(out) if resume else {}
+def _run(sweep, points, archive, owned, workers, scheduler, resume, echo, task, plot):
+    out = owned.path
+    previous = _read_state(owned) if resume else {}
     records, jobs = [], []
     data = archive.read_bytes()
     shipped = (archive.name, hashlib.sha256(data).hexdigest(), data)
@@ -72,7 +77,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
     skipped = len(points) - len(jobs)
     state = {"sweep": str(sweep.path), "archive": archive.name, "axes": sweep.axis_names(),
              "random": bool(sweep.random_count), "points": records}
-    _write(out, state, sweep)
+    _write(owned, state, sweep)
     echo(f"sweep {sweep.path.name}: {len(points)} points on {archive.name}"
          + (f", {skipped} finished before" if skipped else "") + f"; results: {out}")
     by_folder = {record["point"]: record for record in records}
@@ -85,13 +90,16 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
             record = by_folder[key]
             files = outcome.pop("files", None)
             if files is not None:
-                unpack_point(files, out / key)
+                try:
+                    unpack_point(files, out / key, within=owned.folder)
+                except results.ResultsError as err:
+                    outcome.update(status="failed", message=str(err))
             record.update(status=outcome["status"], message=outcome["message"], trials=outcome["trials"],
                           seconds=outcome.get("seconds"), cpu_seconds=outcome.get("cpu_seconds"),
                           worker=outcome.get("worker"),
                           max_rss_kib=outcome.get("max_rss_kib"))
             if n == len(jobs) or time.perf_counter() - written >= WRITE_INTERVAL:
-                _write(out, state, sweep)
+                _write(owned, state, sweep)
                 written = time.perf_counter()
             echo(_progress_line(n, len(jobs), record, started))
     failed = sum(r["status"] == "failed" for r in records)
@@ -99,7 +107,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
     if plot and any(r["trials"] for r in records):
         from .plots import plot_sweep
 
-        plot_sweep(out, records, sweep)
+        plot_sweep(owned, records, sweep)
     echo(f"{len(records) - failed} of {len(records)} points ran"
          + (f" ({diverged} look divergent)" if diverged else "") + (f"; {failed} failed" if failed else "")
          + f"; table: {out / TABLE}")
@@ -129,18 +137,20 @@ def _summary_digest(folder):
     return (summary or {}).get("digest")
 
 
-def _read_state(out):
-    path = out / STATE
-    if not path.is_file():
+def _read_state(owned):
+    path = owned.path / STATE
+    if not owned.is_file(STATE):
         return {}
     try:
-        state = json.loads(path.read_text())
+        state = json.loads(owned.read(STATE, MAX_STATE_BYTES))
         return {record["point"]: record for record in state["points"]}
+    except OSError as err:
+        raise results.ResultsError(f"{path}: cannot read: {err.strerror}") from None
     except (ValueError, KeyError, TypeError):
         raise results.ResultsError(f"{path}: not an ilc-fmi sweep state; remove it or choose another --out") from None
 
 
-def _write(out, state, sweep):
+def _write(owned, state, sweep):
     text = json.dumps(state, indent=1) + "\n"
-    write_atomically(out / STATE, lambda f: f.write(text.encode()))
-    write_table(out / TABLE, state["points"], sweep.axis_names())
+    owned.write(STATE, lambda f: f.write(text.encode()))
+    owned.write(TABLE, table_writer(state["points"], sweep.axis_names()))

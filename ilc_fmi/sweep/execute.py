@@ -12,11 +12,13 @@ Where the results go: on the local cluster (and serially) each point writes its 
 sweep's folder directly, as `simulate --out` does, so a point stopped half-way resumes from its
 last complete trial. With `--scheduler` the workers may be other machines: each point runs into
 a temporary folder on its worker, and the folder comes back with the task's result, zipped, to be
-unpacked into place; a point stopped there starts again from trial 0 on resume.
+unpacked into place by the rule of a run's folder; a point stopped there starts again from trial 0
+on resume.
 """
 
 import atexit
 import io
+import json
 import os
 import resource
 import shutil
@@ -94,21 +96,25 @@ def _zip_folder(folder):
     return buffer.getvalue()
 
 
-def unpack_point(files, out):
-    """A point's results folder as it came back from a remote worker, put in place of `out`."""
-    out = Path(out)
-    staging = out.with_name(f".{out.name}.part")
-    shutil.rmtree(staging, ignore_errors=True)
-    staging.mkdir(parents=True)
+def unpack_point(files, out, within=None):
+    """A point's results folder as it came back from a remote worker, unpacked into `out` as a run writes
+    its folder (`results.RunFolder`): what the previous run there wrote is replaced, a user's own files
+    stay; summary.json comes last, so a point cut short here is not taken for complete. `within`: the
+    sweep's folder, held open (files.Folder), in which `out` is opened without following a link."""
+    from ..results import MANIFEST, RunFolder
+
     with zipfile.ZipFile(io.BytesIO(files)) as archive:
-        for name in archive.namelist():
-            if "/" in name or "\\" in name or name.startswith("."):
-                if name != ".ilc-fmi-run.json":
-                    continue
-            (staging / name).write_bytes(archive.read(name))
-    if out.exists():
-        shutil.rmtree(out)
-    staging.rename(out)
+        contents = {name: archive.read(name) for name in archive.namelist()}
+    try:
+        shipped = json.loads(contents.get(MANIFEST, b"{}"))
+    except ValueError:
+        shipped = None
+    shipped = shipped if isinstance(shipped, dict) else {}
+    with RunFolder(out, within=within) as folder:
+        folder.start(str(shipped.get("archive", "")), str(shipped.get("digest", "")), keep_previous=False)
+        names = sorted(name for name in contents if folder.owns(name) and name != "summary.json")
+        for name in names + ["summary.json"] * ("summary.json" in contents):
+            folder.write(name, lambda f, data=contents[name]: f.write(data))
 
 
 class Serial:

@@ -23,6 +23,11 @@ def _numeric(values):
     return [float(labels.index(str(v))) for v in values], labels
 
 
+def _save(out, figure, name):
+    """Into the sweep's folder (an OwnedFolder), atomically and never through a link."""
+    out.write(name, lambda f: figure.savefig(f, format="png", dpi=110))
+
+
 def plot_sweep(out, records, sweep):
     import matplotlib
 
@@ -56,7 +61,7 @@ def plot_sweep(out, records, sweep):
         panel.set_ylabel("final RMS error (deg)")
         panel.grid(True, alpha=0.3)
     figure.tight_layout()
-    figure.savefig(out / "final_rms.png", dpi=110)
+    _save(out, figure, "final_rms.png")
     plt.close(figure)
 
     varying = [name for name in cell_axes if len({repr(r["values"][name]) for r in records}) > 1]
@@ -89,7 +94,7 @@ def plot_sweep(out, records, sweep):
     if len(cells) <= 12:
         panel.legend(fontsize=7)
     figure.tight_layout()
-    figure.savefig(out / "convergence.png", dpi=110)
+    _save(out, figure, "convergence.png")
     plt.close(figure)
 
 
@@ -117,5 +122,5 @@ def _heatmap(plt, out, records, cell_axes):
     figure.colorbar(image, label="log10 final RMS error (deg)")
     panel.set_title("final RMS error (deg)")
     figure.tight_layout()
-    figure.savefig(out / "heatmap.png", dpi=110)
+    _save(out, figure, "heatmap.png")
     plt.close(figure)

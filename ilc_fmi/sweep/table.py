@@ -10,7 +10,6 @@ Columns: `point` (its folder), `status` (done, diverged, failed, pending), one c
 import csv
 import io
 
-from ..files import write_atomically
 from ..robot.data import N_JOINTS
 
 
@@ -53,14 +52,15 @@ def _cell(value):
     return value
 
 
-def write_table(path, records, axes):
+def table_writer(records, axes):
+    """write(binary file) for the table of `records`."""
     header, table = rows(records, axes)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
     writer.writerows(table)
     data = buffer.getvalue().encode()
-    write_atomically(path, lambda f: f.write(data))
+    return lambda f: f.write(data)
 
 
 def read_table(path):
