@@ -30,7 +30,7 @@ from ilc_fmi.scenario_source import build_scenario
 from ilc_fmi.sweep import driver, load_sweep, plan, run_sweep
 
 SEED = 20261218
-RUN_CASES = 12
+RUN_CASES = 16
 SWEEP_CASES = 3
 PACK_CASES = 4
 OURS = ("summary.json", "trial_000.csv", "tau_ilc_001.npy", "tracking.png", "convergence.png", MANIFEST)
@@ -98,13 +98,13 @@ def is_regular(path):
     return not path.is_symlink() and path.is_file()
 
 
-def plant(rng, root, out, ours, outside, kinds=8, first=None):
-    """A few seeded hostile entries in `out`, of the last `kinds` of 8 kinds (the last 3 leave `out` takeable),
-    the first of kind `first` if given; returns what was planted."""
+def plant(rng, root, out, ours, outside, kinds=8, only=None):
+    """One to three seeded hostile entries in `out`, of the last `kinds` of 8 kinds (the last 3 leave `out`
+    takeable), or one of kind `only`; returns what was planted."""
     victim = outside / "victim.txt"
     planted = []
-    for n in range(int(rng.integers(3)) + (first is not None)):
-        kind = first if n == 0 and first is not None else int(rng.integers(8 - kinds, 8))
+    for _ in range(1 if only is not None else int(rng.integers(1, 4))):
+        kind = only if only is not None else int(rng.integers(8 - kinds, 8))
         name = ours[int(rng.integers(len(ours)))]
         if kind == 0 and (is_regular(out / MANIFEST) or not os.path.lexists(out / MANIFEST)):  # naming others
             odd = [str(victim), "../outside/victim.txt", "", ".", "..", "trial_000.csv/..",
@@ -139,26 +139,29 @@ def plant(rng, root, out, ours, outside, kinds=8, first=None):
 
 
 LINKED_MID_RUN = ("tracking.png", "summary.json", "error.png", "trial_000.csv", "tool_path.png", "tau_ilc_001.npy")
+# what a case does, by case % 4: one hostile plant of each kind in turn, a link planted while the run goes on,
+# the folder swapped for a link while the run goes on, one to three hostile plants of any kind
+ALONE, LINKED, SWAPPED, MIXED = range(4)
 
 
 def mid_run_attack(case, out, outside, monkeypatch):
     """Between the trial and the writes after it, as another process would: a link with a name of the run's,
-    or the folder renamed and a link left in its place; each in turn. Returns the folders the run may write."""
-    kind = case % 3
-    if kind == 0:
+    or the folder renamed and a link left in its place. Returns the folders the run may write."""
+    kind = case % 4
+    if kind not in (LINKED, SWAPPED):
         return ("out",)
     run_trial = master.Master.run_trial
 
     def attack(self, *args, **kwargs):
         record = run_trial(self, *args, **kwargs)
-        if kind == 1:
-            name = LINKED_MID_RUN[case // 3 % len(LINKED_MID_RUN)]
+        if kind == LINKED:
+            name = LINKED_MID_RUN[case // 4 % len(LINKED_MID_RUN)]
             (out / name).unlink(missing_ok=True)
             (out / name).symlink_to(outside / "victim.txt")
         else:
             out.rename(out.with_name("moved"))
             out.symlink_to(outside)
-        taken = out.with_name("moved") if kind == 2 else out
+        taken = out.with_name("moved") if kind == SWAPPED else out
         attack.baseline = snapshot(out.parent)
         attack.listed = set(json.loads((taken / MANIFEST).read_text())["files"])
         return record
@@ -191,8 +194,10 @@ def test_a_run_into_a_hostile_folder_changes_nothing_but_its_own_files(archive, 
     out.mkdir()
     if rng.integers(4) == 0:  # an earlier run's folder, its manifest and files
         assert main(["simulate", str(archive), "--set", "trials.count=1", "--out", str(out), "--quiet"]) == 0
-    if case % 3 == 0:  # hostile plants, the first of each kind in turn
-        planted = plant(rng, tmp_path, out, OURS, outside, first=(0, 4, 1, 2, 3)[case // 3 % 5])
+    if case % 4 == ALONE:
+        planted = plant(rng, tmp_path, out, OURS, outside, only=(0, 4, 1, 2)[case // 4 % 4])
+    elif case % 4 == MIXED:
+        planted = plant(rng, tmp_path, out, OURS, outside)
     else:  # an attack while the run goes on: only plants that leave the folder takeable
         planted = plant(rng, tmp_path, out, OURS, outside, kinds=3)
     attack = mid_run_attack(case, out, outside, monkeypatch)
@@ -224,7 +229,7 @@ def test_a_sweep_into_a_hostile_folder_changes_nothing_but_its_own_files(archive
     (point / "mine.csv").write_text("the user's table")
     planted = plant(rng, tmp_path, point, OURS, outside, kinds=3 if case == 0 else 8)
     if case == SWEEP_CASES - 1:
-        planted += plant(rng, tmp_path, out, SWEEP_OURS, outside)
+        planted += plant(rng, tmp_path, out, SWEEP_OURS, outside, only=4)
     path = tmp_path / "study.toml"
     path.write_text(f'scenario = "{archive}"\ntrials = 1\n[grid]\n"plant.payload_mass" = [1.0]\n')
     sweep = load_sweep(path)
