@@ -5,6 +5,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the non-interactive backend)
 
+from ..files import write_atomically  # noqa: E402
+
 PLOTTED = 4  # worst failing signals per plot
 
 
@@ -48,6 +50,6 @@ def plot(outcome, path):
     figure.suptitle(f"{outcome.case.name}: worst signals", fontsize=10)
     figure.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=90)
+    write_atomically(path, lambda f: figure.savefig(f, format="png", dpi=90))  # never through a link
     plt.close(figure)
     return path
