@@ -176,7 +176,8 @@ def _lock_folder(folder):
             raise ResultsError(f"{folder.path}: another ilc-fmi run is writing here; wait for it or choose "
                                "another --out") from None
         return handle
-    fd = os.dup(folder.fd)  # the lock's own descriptor: held until both are closed
+    # the lock's own descriptor (held until both are closed), or one of the path where names go by path
+    fd = os.dup(folder.fd) if folder.fd is not None else os.open(folder.path, os.O_RDONLY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as err:

@@ -259,3 +259,22 @@ def test_a_results_folder_that_is_a_file_is_refused_with_one_line(tmp_path):
     (tmp_path / "file").write_text("x")
     with pytest.raises(ResultsError, match="cannot write results here: not a directory"):
         RunFolder(tmp_path / "file").__enter__()
+
+
+def test_without_names_relative_to_a_directory_the_rule_still_holds_by_path(tmp_path, monkeypatch):
+    from ilc_fmi import files
+
+    monkeypatch.setattr(files, "_AT", False)  # as on Windows: no dir_fd
+    out, victim = tmp_path / "out", tmp_path / "victim.txt"
+    victim.write_text("the user's own")
+    with RunFolder(out) as folder:
+        assert folder.folder.fd is None
+        folder.start("exp.ssp", "", keep_previous=False)
+        folder.write("summary.json", lambda f: f.write(b"{}"))
+        assert folder.read("summary.json", 10) == b"{}"
+        (out / "tracking.png").symlink_to(victim)
+        with pytest.raises(OSError, match="is a symbolic link, not a regular file: not replaced"):
+            folder.write("tracking.png", lambda f: f.write(b"png"))
+    assert victim.read_text() == "the user's own"
+    with pytest.raises(ResultsError, match="tracking.png: a symbolic link with the name of a file"):
+        RunFolder(out).__enter__()
