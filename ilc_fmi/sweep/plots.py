@@ -46,6 +46,11 @@ def _numeric(values):
     return [float(labels.index(str(v))) for v in values], labels
 
 
+def _save(out, figure, name):
+    """Into the sweep's folder (an OwnedFolder), atomically and never through a link."""
+    out.write(name, lambda f: figure.savefig(f, format="png", dpi=110))
+
+
 def plot_sweep(out, records, sweep):
     import matplotlib
 
@@ -84,7 +89,7 @@ def plot_sweep(out, records, sweep):
         panel.set_ylabel("final RMS error (deg)")
         panel.grid(True, alpha=0.3)
     figure.tight_layout()
-    figure.savefig(out / "final_rms.png", dpi=110)
+    _save(out, figure, "final_rms.png")
     plt.close(figure)
 
     varying = [name for name in cell_axes if len({repr(r["values"][name]) for r in records}) > 1]
@@ -125,7 +130,7 @@ def plot_sweep(out, records, sweep):
         panel.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
                      ncol=1 if len(cells) <= 20 else 2)
     figure.tight_layout()
-    figure.savefig(out / "convergence.png", dpi=110)
+    _save(out, figure, "convergence.png")
     plt.close(figure)
 
 
@@ -164,5 +169,5 @@ def _heatmap(plt, out, records, cell_axes):
     figure.colorbar(image, label="log10 final RMS error (deg)")
     panel.set_title("final RMS error (deg)")
     figure.tight_layout()
-    figure.savefig(out / "heatmap.png", dpi=110)
+    _save(out, figure, "heatmap.png")
     plt.close(figure)
