@@ -19,6 +19,7 @@ The archive holds SystemStructure.ssd, both FMUs, one .ssv file per component an
 Every connection runs between two components, so that other SSP tools (libcosim) load it too.
 """
 
+import io
 import zipfile
 from dataclasses import fields
 from pathlib import Path
@@ -27,6 +28,7 @@ from types import SimpleNamespace
 import numpy as np
 from fmpy import read_model_description
 
+from .files import read_regular_file
 from .initial_state import at_rest, scenario_settled_start
 from .reference_file import read_reference
 from .robot import parameters as P
@@ -256,9 +258,10 @@ def build_scenario(source, plant_fmu, controller_fmu, reference_csv, archive, na
 
 def unchanged_since_packed(archive):
     """Whether `archive` is an archive this module packed, unchanged since (its comment holds the
-    digest of its content); False for an edited archive, a foreign one, or one that can't be read."""
+    digest of its content); False for an edited archive, a foreign one, or one that can't be read (a FIFO or
+    a device with the archive's name is never opened for reading, so it cannot block the build)."""
     try:
-        with zipfile.ZipFile(archive) as z:
+        with zipfile.ZipFile(io.BytesIO(read_regular_file(archive, MAX_UNPACKED_BYTES))) as z:
             check_members(archive, z.infolist())
             members = [m for m in z.infolist() if not m.is_dir()]
             if sum(m.file_size for m in members) > MAX_UNPACKED_BYTES:

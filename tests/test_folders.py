@@ -92,7 +92,7 @@ def test_a_point_from_a_remote_worker_keeps_the_users_files_in_its_folder(archiv
     (out / "point_0000" / "mine.csv").write_text("the user's table")
     # workers=0 with a scheduler address: the points run here but come back zipped, as from a remote worker
     records = run_sweep(sweep, points, archive, out=out, workers=0, scheduler="tcp://remote:8786", echo=quiet,
-                        plot=False)
+                        plot=False, keep_signals=True)
     assert records[0]["status"] == "done", records[0]["message"]
     assert (out / "point_0000" / "notes" / "paper.tex").read_text() == "the user's paper"
     assert (out / "point_0000" / "mine.csv").read_text() == "the user's table"

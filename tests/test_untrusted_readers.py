@@ -5,8 +5,11 @@ Each test names what it shows; the numbers in the comments are the issue's cases
 """
 
 import json
+import os
 import shutil
 import socket
+import subprocess
+import sys
 import tracemalloc
 import zipfile
 from pathlib import Path
@@ -256,7 +259,12 @@ def test_plain_decimals_and_exponents_are_still_taken(archive, capsys):
     assert main(["show", str(archive), "--set", "controller.gamma=+0.5", "--set", "controller.Kp[2]=2.5e2",
                  "--set", "trials.count=+7", "--set", "controller.Kd=[70, 80, 58, 50, 16, 14, 10]"]) == 0
     out = capsys.readouterr().out
-    assert "trials.count = 7" in out and "*0.5 " in out and "*250 " in out
+    assert "trials.count = 7" in out
+    assert main(["show", str(archive), "--json", "--set", "controller.gamma=+0.5", "--set", "controller.Kp[2]=2.5e2",
+                 "--set", "trials.count=+7", "--set", "controller.Kd=[70, 80, 58, 50, 16, 14, 10]"]) == 0
+    shown = json.loads(capsys.readouterr().out)["parameters"]
+    assert shown["controller.gamma"]["value"] == 0.5 and shown["controller.Kp"]["value"][1] == 250.0
+    assert shown["controller.Kd"]["value"] == [70, 80, 58, 50, 16, 14, 10] and shown["trials.count"]["value"] == 7
 
 
 # --- 4 and 9. resumed state: checked, and statistics only from each point's own summary -----------------------
@@ -408,3 +416,14 @@ def test_a_scheduler_that_speaks_tls_without_credentials_is_one_line(tmp_path, c
         port = unused.getsockname()[1]
     line = one_line_error(capsys, ["sweep", sweep, "--scheduler", f"tls://127.0.0.1:{port}", "--out", tmp_path / "o"])
     assert f"tls://127.0.0.1:{port}: cannot start or reach the Dask scheduler" in line, line
+
+
+def test_a_fifo_with_the_archives_name_does_not_block_packing(tmp_path):
+    """Packing first asks whether the archive beside the source is one it packed; a FIFO with that name must be
+    answered at once (not ours), never opened for reading, which would wait for a writer for ever."""
+    fifo = tmp_path / "mine.ssp"
+    os.mkfifo(fifo)
+    script = f"from ilc_fmi.scenario_source import unchanged_since_packed; print(unchanged_since_packed({str(fifo)!r}))"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-1000:]
+    assert done.stdout.strip() == "False"
