@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ilc_fmi import results
-from ilc_fmi.controller.convergence import carried_noise_factor, scenario_table
+from ilc_fmi.analysis.siso import carried_noise_factor, scenario_table
 from ilc_fmi.initial_state import parameter_value
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.robot.data import load_robot

@@ -13,6 +13,7 @@ Iterative learning control of a KUKA LBR iiwa 14 as an FMI co-simulation.
   ilc-fmi show ellipse                     every parameter and trial setting of a scenario
   ilc-fmi simulate scenarios/ellipse.ssp   run the trials, print Table III beside the paper's
   ilc-fmi simulate ellipse --set controller.gamma=0.5   the same with a value changed
+  ilc-fmi analyze ellipse                  does learning converge, and how fast: by the model and the FMUs
   ilc-fmi sweep sweeps/gamma_kp.toml       run a parameter study on every core (or a Dask cluster)
   ilc-fmi regress                          compare FMU outputs with the committed references
 
@@ -107,6 +108,22 @@ def _sweep(args):
     records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume)
     return 1 if any(r["status"] == "failed" for r in records) else 0
+
+
+def _analyze(args):
+    import json
+
+    from .analysis.analyze import analyze, as_json, plot, table
+    from .overrides import parse_overrides
+    from .simulate import default_results_folder
+
+    echo = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr))
+    archive = _archive(args.scenario, args.build_dir, echo=echo)
+    routes = ("model", "measured") if args.route == "both" else (args.route,)
+    analysis = analyze(archive, parse_overrides(args.set), model=args.model, routes=routes, echo=echo)
+    path = plot(analysis, args.out or default_results_folder(archive))
+    print(json.dumps(as_json(analysis), indent=1) if args.json else f"{table(analysis)}\nplot: {path}")
+    return 0
 
 
 def _regress(args):
@@ -207,6 +224,26 @@ def parser():
     sweep.add_argument("--resume", action="store_true",
                        help="skip the points that finished with the same values and archive; continue the rest")
     sweep.set_defaults(run=_sweep)
+
+    analyze = sub.add_parser("analyze", parents=[common], help="the trial-to-trial map: does learning converge, "
+                             "and how fast", description="The trial-to-trial map Q (1 - gamma z^d T) of a "
+                             "scenario's loop, by two routes: the model (the controller's or the plant's, "
+                             "linearised along the reference with CasADi, closed with the PD, the delays and the "
+                             "learning update; about 3 s) and the FMUs (pulses in tau_ilc, the same seed and trial "
+                             "with and without, quantisation off; 8 trials, about 13 s with the Python-backed "
+                             "controller, 7 s with the native one). Prints per joint the largest gain over "
+                             "frequency, the largest singular value of the MIMO map and its frequency, whether "
+                             "convergence is monotonic, the per-trial factor in the reference's band and the "
+                             "predicted learning curve; writes convergence_map.png.")
+    analyze.add_argument("scenario", help=scenario_help)
+    analyze.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
+    analyze.add_argument("--model", choices=("controller", "plant"), default="controller",
+                         help="whose model the model route linearises (default: %(default)s)")
+    analyze.add_argument("--route", choices=("both", "model", "measured"), default="both",
+                         help="which routes to run (default: %(default)s)")
+    analyze.add_argument("--json", action="store_true", help="print the figures as JSON")
+    analyze.add_argument("--out", help="where convergence_map.png goes (default: results/<scenario file name>)")
+    analyze.set_defaults(run=_analyze)
 
     regress = sub.add_parser("regress", parents=[common], help="compare FMU outputs with the committed references",
                              description="Run regression cases (regression/cases/*.toml: the plant alone in CS and "

@@ -21,7 +21,7 @@ import pytest
 from scipy.signal import lfilter
 
 from ilc_fmi import results
-from ilc_fmi.controller.convergence import carried_noise_factor, scenario_table
+from ilc_fmi.analysis.siso import carried_noise_factor, scenario_table
 from ilc_fmi.initial_state import parameter_value
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.robot.data import load_robot

@@ -31,7 +31,7 @@ Beyond the paper, each off by default:
 
 Monotonic convergence: per joint, with the loop linearised, the error of the learned torque
 evolves as Q (1 - gamma z^d T) per trial, T the closed loop from tau_ilc to -tau_fb; it shrinks
-in every trial at every frequency when |Q (1 - gamma z^d T)| < 1 (`ilc_fmi.controller.convergence`
+in every trial at every frequency when |Q (1 - gamma z^d T)| < 1 (`ilc_fmi.analysis.siso`
 computes it).
 
 Only numpy and scipy here, so that the module can be bundled into the FMU as it is.

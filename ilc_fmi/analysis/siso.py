@@ -25,7 +25,7 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import butter, freqz
 
-from .law import Q_FILTER_ORDER
+from ..controller.law import Q_FILTER_ORDER
 
 
 def _zoh(J, b, dt):
