@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ilc_fmi import results
+from ilc_fmi.analysis import criteria
 from ilc_fmi.analysis.siso import carried_noise_factor, scenario_table
 from ilc_fmi.initial_state import parameter_value
 from ilc_fmi.reference_file import read_reference
@@ -57,11 +58,6 @@ def curves(summary, out):
     return max_e, rms, tau_ratio
 
 
-def rise_above_running_minimum(rms):
-    """The largest rms[k] / min(rms[:k + 1]) - 1 over the trials."""
-    return float(np.max(rms / np.minimum.accumulate(rms)) - 1.0)
-
-
 def learning_curves(archive, trials, overrides=None, label=""):
     """(Markdown lines, RMS per trial) of `trials` trials of `archive`, with `overrides` (--set) if given."""
     with tempfile.TemporaryDirectory() as out:
@@ -74,8 +70,15 @@ def learning_curves(archive, trials, overrides=None, label=""):
     for k in SHOWN_TRIALS:
         if k < trials:
             lines.append(f"| {k} | {max_e[k]:.3f} | {rms[k]:.4f} | {tau_ratio[k]:.3f} |")
-    lines += ["", f"RMS rises at most {100 * rise_above_running_minimum(rms):.1f} % above its running minimum; "
-              f"the learned torque reaches at most {100 * tau_ratio.max():.1f} % of a joint's rated torque.", ""]
+    rise = criteria.rise_above_running_minimum(rms)
+    lines += ["", f"RMS rises at most {100 * rise:.1f} % above its running minimum; the learned torque reaches at "
+              f"most {100 * tau_ratio.max():.1f} % of a joint's rated torque.", ""]
+    if trials >= criteria.LATE_FROM + criteria.WINDOW:
+        late = criteria.drift(rms)
+        lines += [f"Theil-Sen drift from trial {criteria.LATE_FROM}: {late.slope:+.2e} deg per trial (95 % interval "
+                  f"{late.low:+.2e} to {late.high:+.2e}), {100 * late.relative_rise:+.1f} % over those trials; "
+                  f"disjoint {criteria.WINDOW}-trial means rise at most "
+                  f"{100 * criteria.rise_against_lowest_earlier(rms):.1f} % above the lowest earlier one.", ""]
     lines.append("all trials, RMS (deg): " + " ".join(f"{v:.4f}" for v in rms))
     lines.append("all trials, max |e| (deg): " + " ".join(f"{v:.3f}" for v in max_e))
     return "\n".join(lines), rms
@@ -88,8 +91,8 @@ def disturbance_comparison(archive, learned_rms, trials):
         overrides = disturbance_alone(scenario)
         gamma = float(parameter_value(scenario.units["controller"], "gamma"))
     text, alone = learning_curves(archive, trials, overrides, ", disturbance alone (no model error, no learning)")
-    late = slice(min(20, trials // 2), trials)
-    ratio = learned_rms[late].mean() / alone[late].mean()
+    late = slice(min(criteria.LATE_FROM, trials // 2), trials)
+    ratio = criteria.floor_ratio(learned_rms, alone, late.start)
     lines = [text, "", f"| from trial {late.start} on | mean RMS (deg) | trial-to-trial spread (std / mean) |",
              "|---|---:|---:|"]
     for label, rms in (("learned", learned_rms[late]), ("disturbance alone", alone[late])):

@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from . import report, results
+from .analysis import criteria
 from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import read_memory
-from .initial_state import at_rest, parameter_value, trial_start
+from .initial_state import at_rest, joint_vector, parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
 from .reference_file import Reference, read_reference
@@ -246,9 +247,15 @@ def _run(scenario, applied, reference, reference_path, folder, options):
             summary["floor"] = results.error_statistics(floor_signals["e"])
             results.write_summary(out, summary)
 
+    summary["convergence"] = criteria.summarise(summary["trials"], summary.get("floor"),
+                                                joint_vector(scenario.units["controller"], "tau_max"),
+                                                criteria.repeats_exactly(scenario.units["plant"]))
+    results.write_summary(out, summary)
     if options.plots:
         _plot(folder, summary, reference, tool_d, options)
     echo(report.convergence_table(summary))
+    for line in criteria.describe(summary["convergence"], len(summary["trials"])):
+        echo(line)
     if scenario.trials.paper_table_iii:
         echo(report.table_iii(summary))
     echo(f"results: {out}")

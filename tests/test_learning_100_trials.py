@@ -1,17 +1,18 @@
 """Learning keeps converging: 100 trials of `ideal` and `ellipse` with their defaults (slow: about a minute each).
 
 They run with the native controller, which computes what the Python-backed one does to the bit
-(test_native_controller_ellipse), in less time. `ideal` repeats exactly from trial to trial: its RMS error
-over all joints never rises more than 10 % above its running minimum. `ellipse` has what differs from trial
-to trial, and a trial's RMS varies with its draw by itself: with no model error and no learning the same
-trials spread by 5 % (std / mean) and rise 25 % above their running minimum over 100 trials, so no learning
-law can hold the per-trial bound there. For `ellipse` the same bound holds for the mean over ten consecutive
-trials, the last twenty trials are no worse than trials 20 to 39 (nothing winds up), and from trial 20 on
-the RMS stays within what learning that carries each trial's noise into the next adds, where the loop
-follows, to what the disturbance leaves alone (carried_noise_factor). In both the learned torque never
-leaves the joints' rated torque, and no run is taken for divergent (simulate's warning). The small-signal
-condition behind it, |Q (1 - gamma z^d T)| < 1 on every joint at every frequency, is checked for every
-shipped scenario.
+(test_native_controller_ellipse), in less time, and are judged by `ilc_fmi.analysis.criteria`. `ideal`
+repeats exactly from trial to trial: its RMS error over all joints never rises more than 10 % above its
+running minimum. `ellipse` has what differs from trial to trial, and a trial's RMS varies with its draw by
+itself: with no model error and no learning the same trials spread by 5 % (std / mean) and rise 25 % above
+their running minimum over 100 trials, so no learning law can hold the per-trial bound there. For `ellipse`
+no disjoint 10-trial mean rises more than 10 % above the lowest earlier one, the Theil-Sen line through
+trials 20-99 rises by 5 % at most (nothing winds up), and from trial 20 on the RMS stays within what
+learning that carries each trial's noise into the next adds, where the loop follows, to what the
+disturbance leaves alone in the same trials (the floor ratio against carried_noise_factor). In both the
+learned torque never leaves the joints' rated torque, and no run is taken for divergent (simulate's
+warning). The small-signal condition behind it, |Q (1 - gamma z^d T)| < 1 on every joint at every
+frequency, is checked for every shipped scenario.
 """
 
 import tempfile
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from ilc_fmi import results
+from ilc_fmi.analysis import criteria
 from ilc_fmi.analysis.siso import carried_noise_factor, scenario_table
 from ilc_fmi.initial_state import parameter_value
 from ilc_fmi.reference_file import read_reference
@@ -49,53 +50,43 @@ def test_the_condition_fails_for_eq_6_as_printed(full_build):
     assert min(gain for gain, _ in rows) > 1.0, rows
 
 
-def rms_per_trial(summary):
-    return np.array([t["rms_all_deg"] for t in summary["trials"]])
-
-
-def rise_above_running_minimum(values):
-    return float(np.max(values / np.minimum.accumulate(values)) - 1.0)
-
-
-def check_learned_torque_within_rating(out):
-    rated = load_robot().tau_max
-    for k in range(1, TRIALS):
-        assert np.all(np.abs(np.load(results.memory_path(out, k))) <= rated), k
-
-
 def run_trials(archive, out, trials=TRIALS, overrides=None):
-    """RMS per trial; the run must not have looked divergent (a converged run does not warn)."""
+    """RMS per trial and the largest learned torque against the rating; the run must not have looked
+    divergent (a converged run does not warn)."""
     summary = simulate(archive, out=out, trials=trials, echo=lambda line: None, warn=lambda line: None,
                        overrides=overrides, plots=False, compact=True)
     assert "diverging" not in summary, summary["diverging"]
-    return rms_per_trial(summary)
+    rms = np.array([t["rms_all_deg"] for t in summary["trials"]])
+    return rms, criteria.learned_torque_ratio([t["max_abs_tau_ilc_Nm"] for t in summary["trials"]],
+                                              load_robot().tau_max)
 
 
 @pytest.mark.slow
 def test_hundred_trials_of_ideal_converge_monotonically(native_archives, tmp_path):
-    rms = run_trials(native_archives["ideal"], tmp_path)
+    rms, torque = run_trials(native_archives["ideal"], tmp_path)
     assert len(rms) == TRIALS and rms[-1] < 0.01 * rms[0]
-    assert rise_above_running_minimum(rms) <= 0.10, rms.round(4).tolist()
-    check_learned_torque_within_rating(tmp_path)
+    assert criteria.rise_above_running_minimum(rms) <= 0.10, rms.round(4).tolist()  # it repeats exactly
+    assert torque <= 1.0
 
 
 @pytest.mark.slow
 def test_hundred_trials_of_ellipse_converge_without_wind_up(native_archives, tmp_path):
     archive = native_archives["ellipse"]
-    rms = run_trials(archive, tmp_path / "learned")
+    rms, torque = run_trials(archive, tmp_path / "learned")
     assert len(rms) == TRIALS and rms[-1] < 0.1 * rms[0]
-    ten_trial_mean = np.convolve(rms, np.ones(10) / 10, mode="valid")
-    assert rise_above_running_minimum(ten_trial_mean) <= 0.10, rms.round(4).tolist()
-    assert rms[80:].mean() <= 1.05 * rms[20:40].mean(), rms.round(4).tolist()
-    check_learned_torque_within_rating(tmp_path / "learned")
+    assert criteria.rise_against_lowest_earlier(rms) <= 0.10, rms.round(4).tolist()
+    late = criteria.drift(rms)
+    assert late.relative_rise <= 0.05, (late, rms.round(4).tolist())  # nothing winds up
+    assert torque <= 1.0
 
     with tempfile.TemporaryDirectory() as work:
         scenario = load_scenario(archive, work)
         overrides = disturbance_alone(scenario)
         gamma = float(parameter_value(scenario.units["controller"], "gamma"))
-    alone = run_trials(archive, tmp_path / "alone", trials=20, overrides=overrides)
-    # 3 % for the means' own spread over 80 and 20 trials (about 1 % each: 7 % and 5 % per trial)
-    assert rms[20:].mean() <= 1.03 * carried_noise_factor(gamma) * alone.mean(), (rms[20:].mean(), alone.mean())
+    alone, _ = run_trials(archive, tmp_path / "alone", trials=40, overrides=overrides)
+    # trials 20-39 of both, the same draws; 3 % for what the means of 20 trials still spread
+    ratio = criteria.floor_ratio(rms, alone)
+    assert ratio <= 1.03 * carried_noise_factor(gamma), ratio
 
 
 @pytest.mark.parametrize("gamma", [0.2, 0.4, 1.0])

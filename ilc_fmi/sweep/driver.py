@@ -87,6 +87,7 @@ def _run(sweep, points, archive, out, workers, scheduler, resume, echo, task, pl
             if files is not None:
                 unpack_point(files, out / key)
             record.update(status=outcome["status"], message=outcome["message"], trials=outcome["trials"],
+                          convergence=outcome.get("convergence", {}),
                           seconds=outcome.get("seconds"), cpu_seconds=outcome.get("cpu_seconds"),
                           worker=outcome.get("worker"),
                           max_rss_kib=outcome.get("max_rss_kib"))

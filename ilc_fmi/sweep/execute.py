@@ -68,6 +68,7 @@ def run_point(archive, out, overrides, resume=False, ship_back=False):
     outcome["trials"] = [{key: entry[key] for key in ("trial", "max_abs_error_deg", "rms_error_deg", "rms_all_deg")}
                          for entry in (summary or {}).get("trials", [])]
     outcome["digest"] = (summary or {}).get("digest", "")
+    outcome["convergence"] = (summary or {}).get("convergence", {})
     if ship_back:
         outcome["files"] = _zip_folder(folder)
         shutil.rmtree(folder, ignore_errors=True)

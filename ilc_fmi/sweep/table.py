@@ -3,7 +3,10 @@
 Columns: `point` (its folder), `status` (done, diverged, failed, pending), one column per axis,
 `trials_run`, `stopped_trial` (the last trial that finished), `final_rms_deg` and `best_rms_deg`
 (RMS over every joint and sample, of the last and of the best trial), `best_trial`, `seconds`,
-`message` (why it failed or looks divergent), then per trial k and joint j `tK_max_deg_jJ` and
+`message` (why it failed or looks divergent), `within_floor_from_trial` and `drifting` (the run's
+convergence criteria, `ilc_fmi.analysis.criteria`: from which trial on every trial is within 1.2 times
+the floor trial's RMS, and whether the RMS from trial 20 on rises significantly; empty where the run
+has no floor trial or too few trials), then per trial k and joint j `tK_max_deg_jJ` and
 `tK_rms_deg_jJ`, and `tK_rms_deg` over all joints. Empty cells where a point has no such trial.
 """
 
@@ -18,7 +21,7 @@ def rows(records, axes):
     """The table as a header and rows of text, from the points' records (in plan order)."""
     count = max((len(r["trials"]) for r in records), default=0)
     header = ["point", "status", *axes, "trials_run", "stopped_trial", "final_rms_deg", "best_rms_deg",
-              "best_trial", "seconds", "message"]
+              "best_trial", "seconds", "message", "within_floor_from_trial", "drifting"]
     for k in range(count):
         header += [f"t{k}_max_deg_j{j}" for j in range(1, N_JOINTS + 1)]
         header += [f"t{k}_rms_deg_j{j}" for j in range(1, N_JOINTS + 1)]
@@ -34,6 +37,9 @@ def rows(records, axes):
         else:
             row += [0, "", "", "", ""]
         row += [f"{record['seconds']:.2f}" if record.get("seconds") is not None else "", record.get("message", "")]
+        convergence = record.get("convergence") or {}
+        row += [_cell(convergence.get(name)) if convergence.get(name) is not None else ""
+                for name in ("within_floor_from_trial", "drifting")]
         for k in range(count):
             if k < len(trials):
                 row += [_cell(v) for v in trials[k]["max_abs_error_deg"]]
