@@ -11,6 +11,7 @@ import numpy as np
 
 from ilc_fmi import results
 from ilc_fmi.analysis import criteria
+from ilc_fmi.analysis.analyze import analyze
 from ilc_fmi.analysis.siso import carried_noise_factor, scenario_table
 from ilc_fmi.initial_state import parameter_value
 from ilc_fmi.reference_file import read_reference
@@ -48,22 +49,28 @@ def rms_per_trial(summary):
 
 
 def curves(summary, out):
-    """Per trial: max |e| (deg, over the joints), RMS (deg, all joints), max |tau_ilc| / rated torque."""
+    """Per trial: max |e| (deg, over the joints), RMS (deg, all joints), max |tau_ilc| / rated torque, and the
+    RMS of tau_ilc's error against the learned torque's mean over the later half of the trials, relative to
+    that mean's RMS (1 in trial 0, which learns nothing)."""
     rated = load_robot().tau_max
     max_e = np.array([max(t["max_abs_error_deg"]) for t in summary["trials"]])
     rms = rms_per_trial(summary)
-    tau_ratio = np.zeros(len(rms))
-    for k in range(1, len(rms)):
-        tau_ratio[k] = (np.abs(np.load(results.memory_path(out, k))).max(axis=0) / rated).max()
-    return max_e, rms, tau_ratio
+    learned = [np.zeros_like(np.load(results.memory_path(out, 1)))]
+    learned += [np.load(results.memory_path(out, k)) for k in range(1, len(rms))]
+    tau_ratio = np.array([(np.abs(tau).max(axis=0) / rated).max() for tau in learned])
+    converged = np.mean(learned[len(learned) // 2:], axis=0)
+    scale = np.sqrt(np.mean(converged ** 2)) or 1.0  # nothing learned (gamma 0): the error itself
+    torque_error = np.array([np.sqrt(np.mean((tau - converged) ** 2)) / scale for tau in learned])
+    return max_e, rms, tau_ratio, torque_error
 
 
 def learning_curves(archive, trials, overrides=None, label=""):
-    """(Markdown lines, RMS per trial) of `trials` trials of `archive`, with `overrides` (--set) if given."""
+    """(Markdown lines, RMS per trial, tau_ilc's relative error per trial) of `trials` trials of `archive`, with
+    `overrides` (--set) if given."""
     with tempfile.TemporaryDirectory() as out:
         summary = simulate(archive, out=out, trials=trials, echo=lambda line: None, warn=lambda line: None,
                            overrides=overrides, plots=False, compact=True)
-        max_e, rms, tau_ratio = curves(summary, Path(out))
+        max_e, rms, tau_ratio, torque_error = curves(summary, Path(out))
     lines = [f"### {Path(archive).stem}{label}: {trials} trials", "",
              "| trial | max abs e (deg) | RMS e (deg) | max abs tau_ilc / rated |",
              "|---:|---:|---:|---:|"]
@@ -81,7 +88,7 @@ def learning_curves(archive, trials, overrides=None, label=""):
                   f"{100 * criteria.rise_against_lowest_earlier(rms):.1f} % above the lowest earlier one.", ""]
     lines.append("all trials, RMS (deg): " + " ".join(f"{v:.4f}" for v in rms))
     lines.append("all trials, max |e| (deg): " + " ".join(f"{v:.3f}" for v in max_e))
-    return "\n".join(lines), rms
+    return "\n".join(lines), rms, torque_error
 
 
 def disturbance_comparison(archive, learned_rms, trials):
@@ -90,7 +97,7 @@ def disturbance_comparison(archive, learned_rms, trials):
         scenario = load_scenario(archive, work)
         overrides = disturbance_alone(scenario)
         gamma = float(parameter_value(scenario.units["controller"], "gamma"))
-    text, alone = learning_curves(archive, trials, overrides, ", disturbance alone (no model error, no learning)")
+    text, alone, _ = learning_curves(archive, trials, overrides, ", disturbance alone (no model error, no learning)")
     late = slice(min(criteria.LATE_FROM, trials // 2), trials)
     ratio = criteria.floor_ratio(learned_rms, alone, late.start)
     lines = [text, "", f"| from trial {late.start} on | mean RMS (deg) | trial-to-trial spread (std / mean) |",
@@ -119,15 +126,35 @@ def effect_spread(archive, trials):
     return "\n".join(lines)
 
 
+def predicted_against_learned(archive, torque_error):
+    """analyze's predicted learning curves (the plant's model, and the map measured through the FMUs) beside
+    the one the trials show: tau_ilc's error against its converged value, relative to trial 0."""
+    analysis = analyze(archive, model="plant")
+    shown = [k for k in (1, 2, 3, 5, 10, 20) if k < len(torque_error)]
+    lines = [f"### {Path(archive).stem}: the learning curve analyze predicts, and the trials' (RMS of tau_ilc "
+             "against its converged value, relative to trial 0)", "",
+             "| | " + " | ".join(f"trial {k}" for k in shown) + " | seconds |",
+             "|---" + "|---:" * (len(shown) + 1) + "|"]
+    for route, found in analysis["routes"].items():
+        curve = found["figures"]["predicted_rms_ratio"]
+        lines.append(f"| predicted, {route} | " + " | ".join(f"{curve[k]:.3f}" for k in shown)
+                     + f" | {found['figures']['seconds']:.1f} |")
+    lines.append("| the trials | " + " | ".join(f"{torque_error[k]:.3f}" for k in shown) + " | |")
+    return "\n".join(lines)
+
+
 def run(archives, native, trials=100):
     """The table for every scenario in `archives`; the curves with the native controller's twins in `native`
     (the same numbers to the bit as the Python-backed controller's, in less time)."""
     print(learning_gain_table(archives))
     print()
-    learned = {}
+    learned, torque_error = {}, {}
     for name in ("ellipse", "ideal"):
-        text, learned[name] = learning_curves(native[name], trials)
+        text, learned[name], torque_error[name] = learning_curves(native[name], trials)
         print(text)
+        print()
+    for name in ("ellipse", "ideal"):
+        print(predicted_against_learned(native[name], torque_error[name]))
         print()
     print(disturbance_comparison(native["ellipse"], learned["ellipse"], trials))
     print()

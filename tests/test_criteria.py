@@ -83,3 +83,16 @@ def test_simulate_says_from_which_trial_it_is_within_the_floor(make_short_archiv
     assert found["within_floor_from_trial"] == criteria.trials_to_floor(rms, summary["floor"]["rms_all_deg"])
     assert found["last_to_floor"] == pytest.approx(rms[-1] / summary["floor"]["rms_all_deg"])
     assert any(line.startswith(("within 1.2x of the floor", "not within 1.2x of the floor")) for line in lines)
+
+
+def test_points_csv_carries_the_criteria_of_each_point():
+    from ilc_fmi.sweep.table import rows
+
+    trial = {"trial": 0, "max_abs_error_deg": [1.0] * 7, "rms_error_deg": [1.0] * 7, "rms_all_deg": 1.0}
+    records = [{"point": "point_0000", "status": "done", "values": {}, "trials": [trial], "seconds": 1.0,
+                "message": "", "convergence": {"within_floor_from_trial": 3, "drifting": False}},
+               {"point": "point_0001", "status": "pending", "values": {}, "trials": []}]
+    header, table = rows(records, [])
+    first, second = (dict(zip(header, row)) for row in table)
+    assert (first["within_floor_from_trial"], first["drifting"]) == (3, "false")
+    assert (second["within_floor_from_trial"], second["drifting"]) == ("", "")

@@ -75,7 +75,7 @@ def analyze(archive, overrides=None, model="controller", routes=ROUTES, echo=lam
                 continue
             f, G = trial_map.frequency_response(pulses, [update for update, _ in responses], reference.dt)
             figures = trial_map.figures(f, G, band)
-            figures["predicted_rms_ratio"] = trial_map.predicted_curve(f, G, mismatch, reference.dt)
+            figures["predicted_rms_ratio"] = trial_map.predicted_curve(f, G, mismatch)
             figures["seconds"] = clock.perf_counter() - started
             found[route] = {"figures": figures, "curves": trial_map.gain_curves(f, G)}
     return {"scenario": Path(archive).stem, "model": model, "overrides": overrides, "routes": found}

@@ -53,7 +53,7 @@ def reference_band(q_d, dt):
     return float(f[np.searchsorted(energy, BAND_ENERGY * energy[-1])])
 
 
-def predicted_curve(f, G, mismatch, dt, trials=PREDICTED_TRIALS):
+def predicted_curve(f, G, mismatch, trials=PREDICTED_TRIALS):
     """RMS of tau_ilc's error in trials 0..trials-1 relative to trial 0, where it is the repetitive torque
     `mismatch` (N, n) the controller's model misses: ||G^k D|| / ||D|| over the Welch segments of D."""
     segment = min(SEGMENT, len(mismatch))
