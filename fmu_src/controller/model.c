@@ -30,7 +30,7 @@
 
 enum { SIGNAL_Q, SIGNAL_QD, SIGNAL_TAU, SIGNAL_TAU_ID, SIGNAL_TAU_FB, SIGNAL_TAU_ILC, SIGNAL_E };
 enum { STRING_REFERENCE = VR_REFERENCE - VR_FIRST_STRING, STRING_MEMORY_IN = VR_MEMORY_IN - VR_FIRST_STRING,
-       STRING_MEMORY_OUT = VR_MEMORY_OUT - VR_FIRST_STRING };
+       STRING_MEMORY_OUT = VR_MEMORY_OUT - VR_FIRST_STRING, STRING_LAW = VR_LAW - VR_FIRST_STRING };
 
 static ModelStatus error(char *msg, const char *format, ...) {
     va_list args;
@@ -308,6 +308,10 @@ static ModelStatus start_trial(ModelData *m, char *msg) {
 }
 
 ModelStatus model_exit_initialization(ModelData *m, char *msg) {
+    const char *law = string_value(m, STRING_LAW);
+    if (strcmp(law, "pd") != 0)
+        return error(msg, "law = \"%s\": this controller has the law pd only; a user's law needs the "
+                          "Python-backed ilc_controller.fmu", law);
     release_run(m);
     if (start_trial(m, msg) == MODEL_OK) return MODEL_OK;
     release_run(m);

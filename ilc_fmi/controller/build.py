@@ -31,7 +31,7 @@ from .. import build_cache
 from ..reference_file import read_reference
 from ..robot.dynamics import dynamics_functions
 from ..zip_archive import write_zip
-from . import documentation, law, memory, resample
+from . import documentation, law, memory, resample, user_law
 from .variables import BASE_UNITS, NOMINAL_SET, model_variables
 
 FMU_NAME = "ilc_controller.fmu"
@@ -84,6 +84,7 @@ def _resources(reference_csv):
         f"{LIBRARY}/controller/law.py": Path(law.__file__).read_bytes(),
         f"{LIBRARY}/controller/memory.py": Path(memory.__file__).read_bytes(),
         f"{LIBRARY}/controller/resample.py": Path(resample.__file__).read_bytes(),
+        f"{LIBRARY}/controller/user_law.py": Path(user_law.__file__).read_bytes(),
         "rnea.casadi": dynamics_functions()["rnea"].serialize().encode(),
         "reference.csv": reference_csv.read_bytes(),
         "requirements.txt": f"numpy>=1.24\nscipy>=1.10\ncasadi>={ca.__version__}\n".encode(),

@@ -184,6 +184,7 @@ class Trial:
         self.tau_id, self.tau_ilc = np.asarray(tau_id, float), np.asarray(tau_ilc, float)
         self.gains, self.dt = gains, dt
         self.tau_fb = np.zeros((n, N_JOINTS))
+        self.e = np.zeros((n, N_JOINTS))
         self.saturated = np.zeros((n, N_JOINTS), dtype=bool)
         self.computed = np.zeros(n, dtype=bool)
 
@@ -196,17 +197,21 @@ class Trial:
         e = self.q_d[n] - q
         tau_fb = feedback_torque(g.Kp, g.Kd, e, self.qd_d[n] - qd)
         tau, saturated = total_torque(self.tau_ilc[n], self.tau_id[n], tau_fb, g.tau_max)
-        self.tau_fb[n], self.saturated[n], self.computed[n] = tau_fb, saturated, True
+        self.tau_fb[n], self.e[n], self.saturated[n], self.computed[n] = tau_fb, e, saturated, True
         return Sample(e=e, tau_fb=tau_fb, tau=tau, tau_id=self.tau_id[n], tau_ilc=self.tau_ilc[n])
 
-    def next_tau_ilc(self):
-        """The next trial's tau_ilc; every sample must have been computed."""
+    def check_complete(self):
+        """Refuse a trial with samples not computed: no update can learn from it."""
         missing = np.flatnonzero(~self.computed)
         if missing.size:
             raise ValueError(
                 f"the trial is incomplete: {missing.size} of {len(self)} samples not computed "
                 f"(first: sample {missing[0]}, t = {missing[0] * self.dt:.6g} s)"
             )
+
+    def next_tau_ilc(self):
+        """The next trial's tau_ilc; every sample must have been computed."""
+        self.check_complete()
         g = self.gains
         return next_tau_ilc(
             self.tau_ilc, self.tau_fb, g.gamma * g.gamma_weight, shift=g.learning_shift, saturated=self.saturated,

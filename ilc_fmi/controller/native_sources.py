@@ -29,7 +29,7 @@ _MACROS = {  # C macro -> name of the block's first variable
     "VR_KP": "Kp[1]", "VR_KD": "Kd[1]", "VR_GAMMA": "gamma", "VR_GAMMA_WEIGHT": "gamma_weight[1]",
     "VR_Q_FILTER_CUTOFF": "q_filter_cutoff", "VR_LEARNING_SHIFT": "learning_shift",
     "VR_TAU_SATURATION": "tau_saturation", "VR_TAU_MAX": "tau_max[1]", "VR_REFERENCE": "reference",
-    "VR_MEMORY_IN": "memory_in", "VR_MEMORY_OUT": "memory_out", "VR_TRIAL": "trial",
+    "VR_MEMORY_IN": "memory_in", "VR_MEMORY_OUT": "memory_out", "VR_TRIAL": "trial", "VR_LAW": "law",
     "VR_NOMINAL": "nominal.mass[1]",
 }
 

@@ -29,7 +29,8 @@ Parameters: the gains and options of `law`; the learning memory (`trial`, `memor
 `memory_out`, format in `memory`); the reference file; and the controller's nominal model as
 `nominal.<name>` for every physical parameter of the plant FMU (same names, e.g.
 `nominal.mass[1]`, `nominal.armature[3]`, `nominal.gravity_z`), starting at the Drake rigid-body
-set without armature and friction. They are read when initialisation mode ends.
+set without armature and friction; and `law`, the update between trials: `pd` (eq. 6 and its options)
+or a user's class as `package.module:Class` (`user_law`). They are read when initialisation mode ends.
 
 Errors (bad parameters or memory) end the call with fmi2Fatal, refused steps with fmi2Discard; the
 one-line message goes to the FMI logger, which hosts only hear with logging on.
@@ -72,7 +73,7 @@ try:
     import casadi as ca
     import numpy as np
     from ilc_controller_lib import reference_file
-    from ilc_controller_lib.controller import law, memory, resample
+    from ilc_controller_lib.controller import law, memory, resample, user_law
     from ilc_controller_lib.files import read_regular_file
 except ModuleNotFoundError as _err:
     # pythonfmu logs this only when logging is on; stderr reaches the user of a C host either way.
@@ -221,12 +222,13 @@ class IlcController(Fmi2Slave):
         self._inputs_end = 2 * N  # q and qd, the inputs, come first
         self.Kp, self.Kd, self.gamma_weight, self.tau_max = (joints(s) for s in ("Kp", "Kd", "gamma_weight", "tau_max"))
         for name in ("gamma", "q_filter_cutoff", "learning_shift", "tau_saturation", "reference", "memory_in",
-                     "memory_out", "trial"):
+                     "memory_out", "trial", "law"):
             setattr(self, name, start[name])
         self._nominal_names = [v["name"] for v in variables if v["name"].startswith("nominal.")]
         self.p_nominal = np.array([start[name] for name in self._nominal_names], dtype=float)
         self._trial = None  # law.Trial, from the end of initialisation mode
         self._gains = None  # law.Gains, from the end of initialisation mode
+        self._user_law = None  # an instance of the user's law (`law` = package.module:Class), or None for pd
         self._tau_ilc_in = None  # the memory read, on the grid of the trial that wrote it
         self._step = None  # the trial's fixed communication step, from its first do_step
         self._reference = None  # the reference and its tau_id, from the end of initialisation mode
@@ -334,6 +336,7 @@ class IlcController(Fmi2Slave):
         if self._tau_ilc_in is not None:
             tau_ilc = self._tau_ilc_in if len(self._tau_ilc_in) == len(ref) else _first_row(self._tau_ilc_in, len(ref))
         self._trial = law.Trial(ref.q_d, ref.qd_d, tau_id, tau_ilc, gains, ref.dt)
+        self._user_law = None if self.law == user_law.SHIPPED else user_law.load_law(self.law, gains, ref.dt)
         self._time = 0.0
         self._compute(0)
 
@@ -410,7 +413,8 @@ class IlcController(Fmi2Slave):
             self._compute(n)
         if self.memory_out:
             try:
-                tau_ilc = self._trial.next_tau_ilc()
+                tau_ilc = self._trial.next_tau_ilc() if self._user_law is None else \
+                    user_law.next_tau_ilc(self.law, self._user_law, self._trial)
             except ValueError as err:
                 raise ValueError(f"{self.memory_out}: not written, {err}") from None
             memory.write_memory(self.memory_out, tau_ilc)

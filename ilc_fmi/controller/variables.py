@@ -102,4 +102,7 @@ def model_variables() -> tuple[Variable, ...]:
     for k, (p, start) in enumerate(zip(PARAMETERS, parameter_vector(NOMINAL_SET))):
         description = f"Controller's nominal model: {p.description}"
         variables.append(_parameter(f"nominal.{p.name}", vr + k, "Real", description, float(start), p.unit))
+    variables.append(_parameter(
+        "law", vr + len(PARAMETERS), "String", "The learning update: pd = eq. 6 with the options above; "
+        "package.module:Class = a user's law (Python-backed controller only, see its documentation)", "pd"))
     return tuple(variables)
