@@ -86,3 +86,18 @@ def test_a_bad_set_is_one_line(full_build, tmp_path, capsys):
     assert main(["analyze", str(archive), "--set", "controller.gamma=fast"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("ilc-fmi: error: --set controller.gamma=fast"), err
+
+
+def test_the_model_route_gives_the_same_numbers_every_time(full_build):
+    first, again = (analyze(full_build["archive"]["ideal"], model="plant", routes=("model",)) for _ in range(2))
+    figures = [run["routes"]["model"]["figures"] for run in (first, again)]
+    for figure in figures:
+        figure.pop("seconds")
+    assert figures[0] == figures[1]
+
+
+def test_the_model_route_refuses_a_law_it_does_not_know(full_build, tmp_path, capsys):
+    archive = shutil.copy(full_build["archive"]["ideal"], tmp_path)
+    assert main(["analyze", str(archive), "--route", "model", "--set", "controller.law=mylaws:Mine"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "knows the law 'pd' only, not law = 'mylaws:Mine'" in err[0], err

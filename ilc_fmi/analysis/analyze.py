@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..controller.user_law import SHIPPED as SHIPPED_LAW
 from ..files import write_atomically
-from ..initial_state import nominal_parameter_vector, plant_parameter_vector
+from ..initial_state import nominal_parameter_vector, parameter_value, plant_parameter_vector
 from ..overrides import apply_overrides
 from ..reference_file import read_reference
 from ..robot.data import load_robot
@@ -51,6 +52,13 @@ def analyze(archive, overrides=None, model="controller", routes=ROUTES, echo=lam
         scenario = load_scenario(archive, work)
         overrides = dict(UNQUANTISED, **(overrides or {}))
         apply_overrides(scenario, overrides)
+        law = parameter_value(scenario.units["controller"], "law")
+        if law != SHIPPED_LAW and "model" in routes:
+            if routes == ("model",):
+                raise ScenarioError(f"{archive}: the model route knows the law {SHIPPED_LAW!r} only, not "
+                                    f"law = {law!r}; the measured route (--route measured) runs any law")
+            echo(f"law = {law!r}: the model route knows the law {SHIPPED_LAW!r} only; measured route alone")
+            routes = tuple(route for route in routes if route != "model")
         reference_path = scenario.root / REFERENCE
         reference = _check_time_grid(scenario, read_reference(reference_path), archive)
         loop = scenario_loop(scenario, reference.dt, len(reference), TRIAL)
