@@ -109,6 +109,7 @@ def _run(sweep, points, archive, owned, workers, scheduler, resume, echo, task, 
                 except results.ResultsError as err:
                     outcome.update(status="failed", message=str(err))
             record.update(status=outcome["status"], message=outcome["message"], trials=outcome["trials"],
+                          convergence=outcome.get("convergence", {}),
                           seconds=outcome.get("seconds"), cpu_seconds=outcome.get("cpu_seconds"),
                           worker=outcome.get("worker"),
                           max_rss_kib=outcome.get("max_rss_kib"))
