@@ -286,7 +286,7 @@ def parser():
 
     analyze = sub.add_parser("analyze", parents=[common], help="the trial-to-trial map: does learning converge, "
                              "and how fast", description="The trial-to-trial map Q (1 - gamma z^d T) of a "
-                             "scenario's loop, by two routes: the model (the controller's or the plant's, "
+                             "scenario's loop, by two routes: the model (the plant's, or the controller's nominal one, "
                              "linearised along the reference with CasADi, closed with the PD, the delays and the "
                              "learning update; about 3 s) and the FMUs (pulses in tau_ilc, the same seed and trial "
                              "with and without, quantisation off; 8 trials, about 13 s with the Python-backed "
@@ -296,8 +296,9 @@ def parser():
                              "predicted learning curve; writes convergence_map.png.")
     analyze.add_argument("scenario", help=scenario_help)
     analyze.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
-    analyze.add_argument("--model", choices=("controller", "plant"), default="controller",
-                         help="whose model the model route linearises (default: %(default)s)")
+    analyze.add_argument("--model", choices=("plant", "controller"), default="plant",
+                         help="whose model the model route linearises: the plant's, the arm the trials run "
+                         "(the default), or the controller's nominal model, the one a lab would have")
     analyze.add_argument("--route", choices=("both", "model", "measured"), default="both",
                          help="which routes to run (default: %(default)s)")
     analyze.add_argument("--json", action="store_true", help="print the figures as JSON")

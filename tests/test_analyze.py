@@ -43,7 +43,8 @@ def test_the_model_and_the_fmus_give_the_same_map_on_ellipse(native_archives, tm
 def test_the_controllers_model_without_drive_inertia_is_an_unstable_loop(full_build):
     """ellipse's controller knows the IFL-CAMP rigid bodies only: with the real arm's gains and delays its
     joints 6 and 7 are far too light, and the model route says so instead of giving gains."""
-    found = analyze(full_build["archive"]["ellipse"], routes=("model",))["routes"]["model"]["figures"]
+    analysis = analyze(full_build["archive"]["ellipse"], model="controller", routes=("model",))
+    found = analysis["routes"]["model"]["figures"]
     assert found["stable"] is False and found["monotonic"] is False and found["mimo_max_gain"] is None
     assert "unstable" in found["why"]
 

@@ -42,7 +42,7 @@ def _torque_mismatch(reference, p_plant, p_nominal):
                     - rnea(*motion, np.tile(p_nominal[:, None], (1, n)))).T
 
 
-def analyze(archive, overrides=None, model="controller", routes=ROUTES, echo=lambda line: None):
+def analyze(archive, overrides=None, model="plant", routes=ROUTES, echo=lambda line: None):
     """The figures of each route ({route: {...}}) and what they were computed from."""
     from ..simulate import _check_time_grid
 
