@@ -15,10 +15,10 @@ from . import report, results
 from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import parse_memory
-from .eta import duration_text
 from .initial_state import at_rest, parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
+from .progress import Progress
 from .reference_file import Reference, read_reference
 from .robot.kinematics import kinematics_functions
 from .scenario import load_scenario
@@ -32,41 +32,6 @@ DIVERGENCE_BOUND_DEG = 45.0  # far beyond any tracking error: the arm is running
 DIVERGENCE_RISE = 1.5
 
 STEP_TOLERANCE = 1e-5  # relative: a step this close to the reference's period is that period (the controller's)
-
-
-class Progress:
-    """A one-line progress bar on a terminal, with the time left in the run; nothing between trials when output
-    is not a terminal (the trial lines say how far the run is)."""
-
-    def __init__(self, stream=None, quiet=False):
-        self.stream = stream or sys.stderr
-        self.live = self.stream.isatty() and not quiet
-        self.durations = []  # seconds of each trial this run has finished
-
-    def trial(self, label, left=0):
-        """The bar of one trial, `left` trials to come after it: update(fraction done)."""
-        started = clock.perf_counter()
-        width = [0]
-
-        def update(fraction):
-            elapsed = clock.perf_counter() - started
-            if fraction >= 1.0:
-                self.durations.append(elapsed)
-            if not self.live:
-                return
-            if fraction >= 1.0:
-                self.stream.write("\r" + " " * width[0] + "\r")
-            else:
-                this_trial = elapsed / fraction if fraction > 0 else 0.0  # at its pace so far
-                per_trial = np.mean(self.durations) if self.durations else this_trial
-                remaining = this_trial - elapsed + left * per_trial
-                bar = "#" * int(30 * fraction)
-                text = f"\r{label} [{bar:<30}] {100 * fraction:5.1f}%, {duration_text(remaining)} left"
-                width[0] = max(width[0], len(text))
-                self.stream.write(text)
-            self.stream.flush()
-
-        return update
 
 
 def _check_time_grid(scenario, reference, where):

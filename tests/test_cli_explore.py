@@ -247,19 +247,23 @@ def test_divergence_is_two_rises_running_beyond_the_draws_spread_or_a_runaway():
     assert divergence(trials(1.0, worst=50.0)).startswith("trial 0: max |e| 50 deg is above 45 deg")
 
 
-def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):
+def test_progress_counts_trials_from_one_of_n_with_the_runs_time_left(make_short_archive, tmp_path):
     class Terminal(io.StringIO):
         def isatty(self):
             return True
 
     screen = Terminal()
     simulate(make_short_archive(), out=tmp_path / "out", trials=2, echo=quiet, progress=Progress(screen))
-    assert "trial 0 (1 of 2)" in screen.getvalue() and "trial 1 (2 of 2)" in screen.getvalue()
-    assert re.search(r"trial 0 \(1 of 2\) \[#* *\] +[0-9.]+%, [0-9]+ s left", screen.getvalue())  # the run's
+    drawn = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())  # without the terminal's colours and moves
+    # the percentage is of the whole run: the second of two trials starts at half way; then the run's time left
+    assert re.search(r"trial 0 \(1 of 2\) \S+ +([0-9]|[1-4][0-9]|50)% [0-9:-]+ left", drawn), drawn
+    assert re.search(r"trial 1 \(2 of 2\) \S+ +([5-9][0-9]|100)% [0-9:-]+ left", drawn), drawn
+    assert not re.search(r"trial 1 \(2 of 2\) \S+ +([0-9]|[1-4][0-9])% ", drawn), drawn
     assert duration_text(59.6) == "1 min 00 s" and duration_text(3725) == "1 h 02 min" and duration_text(4) == "4 s"
-    silent = Terminal()
+    silent, not_a_terminal = Terminal(), io.StringIO()
     simulate(make_short_archive(), out=tmp_path / "q", trials=1, echo=quiet, progress=Progress(silent, quiet=True))
-    assert silent.getvalue() == ""
+    simulate(make_short_archive(), out=tmp_path / "p", trials=1, echo=quiet, progress=Progress(not_a_terminal))
+    assert silent.getvalue() == "" and not_a_terminal.getvalue() == ""
 
 
 def test_small_numbers_are_shown_in_scientific_notation():
