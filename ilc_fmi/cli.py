@@ -101,7 +101,7 @@ def _simulate(args):
     echo = (lambda line: None) if args.quiet else print
     archive = _archive(args.scenario, args.build_dir, echo=LOG.info)
     summary = simulate(archive, out=args.out, trials=args.trials, resume=args.resume, echo=echo, warn=LOG.warning,
-                       progress=Progress(quiet=args.quiet), overrides=overrides, compact=args.compact,
+                       progress=Progress(quiet=args.quiet), overrides=overrides, compact=not args.csv,
                        signals=not args.summary_only)
     return DIVERGED if args.fail_on_divergence and summary.get("diverging") else 0
 
@@ -225,12 +225,12 @@ def parser():
                           help="continue an interrupted run from its last complete trial")
     simulate.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
     simulate.add_argument("--quiet", action="store_true", help="print only warnings and errors")
-    simulate.add_argument("--compact", action="store_true",
-                          help="write each trial's signals as one compressed .npz (lossless; numpy.load reads it) "
-                          "instead of CSV, about half the size")
+    simulate.add_argument("--csv", action="store_true",
+                          help="write each trial's signals as CSV, every signal as text, instead of one compressed "
+                          ".npz (lossless; numpy.load reads it), at 2.5 times the size")
     simulate.add_argument("--summary-only", action="store_true",
                           help="write no trial signals (nor the figures drawn from them): summary.json and the "
-                          "learning memories only (ellipse: 3.2 MB instead of 54.6 MB)")
+                          "learning memories only (ellipse: 3.3 MB instead of 19.4 MB)")
     simulate.add_argument("--fail-on-divergence", action="store_true",
                           help=f"exit with status {DIVERGED} when the run looks divergent (see above)")
     simulate.set_defaults(run=_simulate)
@@ -256,7 +256,7 @@ def parser():
     sweep.add_argument("--resume", action="store_true",
                        help="skip the points that finished with the same values and archive; continue the rest")
     sweep.add_argument("--keep-signals", action="store_true",
-                       help="keep every trial's signals in the points' folders (CSV, as simulate writes them); "
+                       help="keep every trial's signals in the points' folders (.npz, as simulate writes them); "
                        "without it a point keeps its summary and learning memories only")
     sweep.add_argument("--fail-on-divergence", action="store_true",
                        help=f"exit with status {DIVERGED} when a point looks divergent (as simulate's)")

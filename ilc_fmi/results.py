@@ -1,8 +1,10 @@
 """The results folder of a run: per-trial signals, learning memories, summary.json; and resuming.
 
-    trial_000.csv ...      signals of each trial (time, q_d, q, qd, e, tau, tau_id, tau_fb, tau_ilc)
+    trial_000.npz ...      signals of each trial (time, q, qd, tau, tau_id, tau_fb, tau_ilc; e = q_d - q)
+    reference.npz          the reference every trial tracks (time, q_d), once for the whole run
+    trial_000.csv ...      instead of the .npz on request: every signal, q_d and e too, as text
     tau_ilc_001.npy ...    learning memory that trial k reads, written by trial k-1 (N x 7, N.m)
-    floor.csv              the perfect-feedforward run, when the scenario asks for it
+    floor.npz              the perfect-feedforward run, when the scenario asks for it (floor.csv with CSV)
     summary.json           per trial, per joint error statistics in degrees
     .ilc-fmi-run.json      the manifest: which scenario archive ran here and every file the run wrote
 
@@ -18,6 +20,7 @@ makes the run refuse the folder instead of replacing it.
 
 import io
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -29,11 +32,19 @@ from .report import PLOTS
 from .robot.data import N_JOINTS
 
 SIGNALS = ("q_d", "q", "qd", "e", "tau", "tau_id", "tau_fb", "tau_ilc")
+# What a trial's .npz holds: the reference q_d is the same in every trial (reference.npz has it once) and
+# e = q_d - q gives back the very numbers the run computed; the two make up a third of a trial's bytes.
+MEASURED = ("q", "qd", "tau", "tau_id", "tau_fb", "tau_ilc")
+REFERENCE_SIGNALS = "reference.npz"
 
 
-def trial_name(trial, compact=False):
-    """The signals of `trial`: CSV, or with `compact` a compressed NumPy archive (numpy.load reads it)."""
+def trial_name(trial, compact=True):
+    """The signals of `trial`: a compressed NumPy archive (numpy.load reads it), or CSV without `compact`."""
     return f"trial_{trial:03d}.{'npz' if compact else 'csv'}"
+
+
+def floor_name(compact=True):
+    return "floor.npz" if compact else "floor.csv"
 
 
 def memory_name(trial):
@@ -41,7 +52,7 @@ def memory_name(trial):
     return f"tau_ilc_{trial:03d}.npy"
 
 
-def trial_file(out, trial, compact=False):
+def trial_file(out, trial, compact=True):
     return Path(out) / trial_name(trial, compact)
 
 
@@ -66,25 +77,50 @@ def signals_of(record, reference):
 
 
 def signals_writer(name, time, signals):
-    """write(binary file) for the signals (N, 7 each) and time as CSV, or as compressed .npz (arrays `time`,
-    `q_d`, ...), by the suffix of `name`."""
+    """write(binary file) for the signals (N, 7 each) and time as CSV (every signal), or as compressed .npz
+    (arrays `time` and the MEASURED ones), by the suffix of `name`."""
     if Path(name).suffix == ".npz":
-        arrays = {"time": np.asarray(time), **{s: np.asarray(signals[s]) for s in SIGNALS}}
-        return lambda f: np.savez_compressed(f, **arrays)
+        arrays = {"time": np.asarray(time), **{s: np.asarray(signals[s]) for s in MEASURED}}
+        return lambda f: _write_npz(f, arrays)
     header = ",".join(["time"] + [c for s in SIGNALS for c in _columns(s)])
     data = np.column_stack([time] + [signals[s] for s in SIGNALS])
     return lambda f: np.savetxt(f, data, delimiter=",", header=header, comments="", fmt="%.12g")
+
+
+def reference_writer(time, q_d):
+    """write(binary file) for reference.npz: the arrays `time` and `q_d` (N, 7)."""
+    arrays = {"time": np.asarray(time), "q_d": np.asarray(q_d)}
+    return lambda f: _write_npz(f, arrays)
+
+
+def _write_npz(f, arrays):
+    """What numpy.savez_compressed writes, but with a fixed date on each member (numpy's is the clock's), so that
+    the same run writes the same bytes."""
+    with zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, values in arrays.items():
+            member = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            member.compress_type = zipfile.ZIP_DEFLATED
+            with archive.open(member, "w", force_zip64=True) as out:
+                np.lib.format.write_array(out, values, allow_pickle=False)
 
 
 def write_signals(path, time, signals):
     write_atomically(path, signals_writer(path, time, signals))
 
 
-def parse_signals(data, name):
-    """The (N, 7) signals of a trial file's bytes (CSV or .npz, by the suffix of `name`), and its time column."""
+def parse_signals(data, name, q_d=None):
+    """The (N, 7) signals of a trial file's bytes (CSV or .npz, by the suffix of `name`), and its time column.
+    A .npz without q_d (as runs write them) needs the run's reference `q_d`; e is q_d - q."""
     if Path(name).suffix == ".npz":
         with np.load(io.BytesIO(data), allow_pickle=False) as arrays:
-            return arrays["time"], {s: arrays[s] for s in SIGNALS}
+            signals = {s: arrays[s] for s in arrays.files if s in SIGNALS}
+            time = arrays["time"]
+        if "q_d" not in signals:
+            if q_d is None:
+                raise ResultsError(f"{name}: its q_d is in {REFERENCE_SIGNALS} of the same run")
+            signals["q_d"] = np.asarray(q_d)
+        signals.setdefault("e", signals["q_d"] - signals["q"])
+        return time, {s: signals[s] for s in SIGNALS}
     with io.StringIO(data.decode()) as f:
         header = f.readline().strip().split(",")
         table = np.loadtxt(f, delimiter=",", ndmin=2)
@@ -94,8 +130,14 @@ def parse_signals(data, name):
 
 
 def read_signals(path):
-    """The (N, 7) signals of a trial file (CSV or .npz) by name, and its time column."""
-    return parse_signals(Path(path).read_bytes(), path)
+    """The (N, 7) signals of a trial file (CSV or .npz) by name, and its time column; a .npz takes q_d from
+    the reference.npz beside it."""
+    path = Path(path)
+    q_d = None
+    if path.suffix == ".npz" and (path.parent / REFERENCE_SIGNALS).is_file():
+        with np.load(path.parent / REFERENCE_SIGNALS, allow_pickle=False) as arrays:
+            q_d = arrays["q_d"]
+    return parse_signals(path.read_bytes(), path, q_d)
 
 
 def error_statistics(e):
@@ -111,7 +153,8 @@ def error_statistics(e):
 
 
 # what a run writes
-OUTPUT_PATTERNS = ("trial_*.csv", "trial_*.npz", "tau_ilc_*.npy", "floor.csv", "floor.npz", "summary.json") + PLOTS
+OUTPUT_PATTERNS = ("trial_*.csv", "trial_*.npz", REFERENCE_SIGNALS, "tau_ilc_*.npy", "floor.csv", "floor.npz",
+                   "summary.json") + PLOTS
 MAX_JSON_BYTES = 64 << 20
 MAX_TRIAL_BYTES = 1 << 31
 

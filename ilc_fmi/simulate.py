@@ -140,7 +140,7 @@ class _Options:
     count: int  # trials to have in the end
     resume: bool
     chosen: bool  # the user named the results folder
-    compact: bool  # trial signals as compressed .npz instead of CSV
+    compact: bool  # trial signals as compressed .npz, else CSV
     signals: bool  # write each trial's signals at all (without: the summary and the memories only)
     plots: bool  # draw the run's figures at the end
     echo: object
@@ -149,12 +149,13 @@ class _Options:
 
 
 def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=None, overrides=None, warn=None,
-             compact=False, plots=True, signals=True):
+             compact=True, plots=True, signals=True):
     """Run a scenario's trials; return the summary. Results go to `out` (default results/<archive name>).
 
     `overrides` ({name: text}, as `--set` takes them) are set over the archive's values; `warn`
     (default: standard error) hears that the run looks divergent; `compact` writes each trial's
-    signals as one compressed .npz (lossless, numpy.load reads it) instead of CSV; without `plots`
+    signals as one compressed .npz (lossless, numpy.load reads it; the reference once, in reference.npz),
+    without it as CSV; without `plots`
     the figures are left out (a sweep's points: they cost more than a short run's trials); without
     `signals` neither the trials' and the floor's signals nor the figures drawn from them are written,
     only the summary and the learning memories.
@@ -224,7 +225,7 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
         if summary.get("compact", False) != options.compact:
             raise results.ResultsError(f"{out}: the run being resumed writes its trials as "
                                        f"{'.npz' if summary.get('compact') else 'CSV'}; resume it "
-                                       f"{'with' if summary.get('compact') else 'without'} --compact")
+                                       f"{'without' if summary.get('compact') else 'with'} --csv")
         if summary.get("signals", True) != options.signals:
             kept = summary.get("signals", True)
             raise results.ResultsError(f"{out}: the run being resumed {'writes' if kept else 'does not write'} "
@@ -256,6 +257,8 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
         "trials": done,
     }
     folder.record("summary.json")
+    if options.signals and options.compact:
+        folder.write(results.REFERENCE_SIGNALS, results.reference_writer(reference.time, reference.q_d))
     reference_parameter = {"reference": str(reference_path)}
     tool_d = _tool_path(reference.q_d)
     with Master(scenario, reference.time) as master:
@@ -297,7 +300,7 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
             echo("floor: trial 0 with the plant's own inverse dynamics as feedforward ...")
             floor_signals = _run_floor(master, scenario, reference, reference_parameter, progress)
             if options.signals:
-                name = "floor.npz" if options.compact else "floor.csv"
+                name = results.floor_name(options.compact)
                 folder.write(name, results.signals_writer(name, reference.time, floor_signals))
             summary["floor"] = results.error_statistics(floor_signals["e"])
             results.write_summary(folder, summary)
@@ -315,8 +318,8 @@ def _plot(folder, summary, reference, tool_d, options):
     for name in report.PLOTS:
         folder.record(name)
     options.echo(f"plots: {', '.join(report.PLOTS)} ...")
-    first = _load_signals(folder, summary["trials"][0]["trial"], options.compact)
-    last = _load_signals(folder, summary["trials"][-1]["trial"], options.compact)
+    first = _load_signals(folder, summary["trials"][0]["trial"], options.compact, reference.q_d)
+    last = _load_signals(folder, summary["trials"][-1]["trial"], options.compact, reference.q_d)
 
     def learned_by(trial):
         name = results.memory_name(trial)
@@ -359,7 +362,7 @@ def _run_floor(master, scenario, reference, reference_parameter, progress):
     return results.signals_of(record, reference)
 
 
-def _load_signals(folder, trial, compact):
+def _load_signals(folder, trial, compact, q_d):
     name = results.trial_name(trial, compact)
-    _, signals = results.parse_signals(folder.read(name, results.MAX_TRIAL_BYTES), name)
+    _, signals = results.parse_signals(folder.read(name, results.MAX_TRIAL_BYTES), name, q_d)
     return dict(signals, trial=trial)

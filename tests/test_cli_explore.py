@@ -8,6 +8,7 @@ import shutil
 
 import numpy as np
 import pytest
+from fmpy.util import read_csv
 from scenario_builds import SHORT_SOURCE
 
 from ilc_fmi import results
@@ -296,23 +297,35 @@ def test_rms_over_all_joints_is_in_the_summary(make_short_archive, tmp_path):
     assert entry["rms_all_deg"] == pytest.approx(np.sqrt(np.mean(np.square(entry["rms_error_deg"]))), rel=1e-12)
 
 
-def test_compact_results_hold_the_same_numbers_in_half_the_space(make_short_archive, tmp_path):
+def test_the_default_npz_holds_the_csvs_numbers_in_less_than_half_the_space(make_short_archive, tmp_path):
     archive = make_short_archive()
-    plain = simulate(archive, out=tmp_path / "csv", trials=2, echo=quiet)
-    compact = simulate(archive, out=tmp_path / "npz", trials=2, echo=quiet, compact=True)
-    assert compact["trials"] == plain["trials"]
+    plain = simulate(archive, out=tmp_path / "csv", trials=2, echo=quiet, compact=False)
+    default = simulate(archive, out=tmp_path / "npz", trials=2, echo=quiet)
+    assert default["trials"] == plain["trials"]
+    with np.load(tmp_path / "npz" / "reference.npz") as reference:  # plain numpy reads them
+        q_d = reference["q_d"]
     for k in (0, 1):
-        _, from_csv = results.read_signals(results.trial_file(tmp_path / "csv", k))
-        with np.load(results.trial_file(tmp_path / "npz", k, compact=True)) as arrays:  # plain numpy reads it
-            for name, values in from_csv.items():
-                np.testing.assert_allclose(arrays[name], values, rtol=1e-11, atol=1e-15)  # CSV keeps 12 digits
-    csv_bytes = sum(results.trial_file(tmp_path / "csv", k).stat().st_size for k in (0, 1))
-    npz_bytes = sum(results.trial_file(tmp_path / "npz", k, compact=True).stat().st_size for k in (0, 1))
-    assert npz_bytes < 0.7 * csv_bytes, (npz_bytes, csv_bytes)
-    with pytest.raises(ResultsError, match="resume it with --compact"):
-        simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet)
-    resumed = simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, compact=True)
+        _, from_csv = results.read_signals(results.trial_file(tmp_path / "csv", k, compact=False))
+        _, from_npz = results.read_signals(results.trial_file(tmp_path / "npz", k))
+        with np.load(results.trial_file(tmp_path / "npz", k)) as arrays:
+            assert sorted(arrays.files) == sorted(("time",) + results.MEASURED)
+            np.testing.assert_array_equal(from_npz["e"], q_d - arrays["q"])
+        for name, values in from_csv.items():
+            np.testing.assert_allclose(from_npz[name], values, rtol=1e-11, atol=1e-15)  # CSV keeps 12 digits
+    table = read_csv(str(results.trial_file(tmp_path / "csv", 1, compact=False)))  # as fmpy reads it
+    assert {"time", "q_d[2]", "q[2]", "e[2]", "tau_ilc[7]"} <= set(table.dtype.names)
+    np.testing.assert_allclose(table["e[2]"], table["q_d[2]"] - table["q[2]"], atol=1e-9)
+    csv_bytes = sum(results.trial_file(tmp_path / "csv", k, compact=False).stat().st_size for k in (0, 1))
+    npz_bytes = sum(results.trial_file(tmp_path / "npz", k).stat().st_size for k in (0, 1))
+    assert npz_bytes < 0.5 * csv_bytes, (npz_bytes, csv_bytes)
+    with pytest.raises(ResultsError, match="resume it with --csv"):
+        simulate(archive, out=tmp_path / "csv", trials=3, resume=True, echo=quiet)
+    with pytest.raises(ResultsError, match="resume it without --csv"):
+        simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, compact=False)
+    resumed = simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet)
     assert [t["trial"] for t in resumed["trials"]] == [0, 1, 2]
+    with pytest.raises(ResultsError, match="its q_d is in reference.npz"):
+        results.parse_signals(results.trial_file(tmp_path / "npz", 0).read_bytes(), "trial_000.npz")
 
 
 def test_summary_only_keeps_the_numbers_and_the_memories_and_resumes(make_short_archive, tmp_path, monkeypatch):

@@ -33,7 +33,7 @@ SEED = 20261218
 RUN_CASES = 16
 SWEEP_CASES = 3
 PACK_CASES = 4
-OURS = ("summary.json", "trial_000.csv", "tau_ilc_001.npy", "tracking.png", "convergence.png", MANIFEST)
+OURS = ("summary.json", "trial_000.npz", "tau_ilc_001.npy", "tracking.png", "convergence.png", MANIFEST)
 SWEEP_OURS = ("sweep.json", "points.csv", "final_rms.png", "convergence.png", MANIFEST)
 
 
@@ -138,7 +138,7 @@ def plant(rng, root, out, ours, outside, kinds=8, only=None):
     return planted
 
 
-LINKED_MID_RUN = ("tracking.png", "summary.json", "error.png", "trial_000.csv", "tool_path.png", "tau_ilc_001.npy")
+LINKED_MID_RUN = ("tracking.png", "summary.json", "error.png", "trial_000.npz", "tool_path.png", "tau_ilc_001.npy")
 # what a case does, by case % 4: one hostile plant of each kind in turn, a link planted while the run goes on,
 # the folder swapped for a link while the run goes on, one to three hostile plants of any kind
 ALONE, LINKED, SWAPPED, MIXED = range(4)

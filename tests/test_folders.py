@@ -97,7 +97,7 @@ def test_a_point_from_a_remote_worker_keeps_the_users_files_in_its_folder(archiv
     assert (out / "point_0000" / "notes" / "paper.tex").read_text() == "the user's paper"
     assert (out / "point_0000" / "mine.csv").read_text() == "the user's table"
     assert [t["trial"] for t in results.read_summary(out / "point_0000")["trials"]] == [0]
-    assert results.trial_file(out / "point_0000", 0).is_file() and not (out / ".point_0000.part").exists()
+    assert results.memory_path(out / "point_0000", 1).is_file() and not (out / ".point_0000.part").exists()
 
     other = tmp_path / "other"  # a summary.json of the user's there is kept, and the point fails
     (other / "point_0000").mkdir(parents=True)
@@ -218,7 +218,7 @@ def test_a_results_folder_swapped_for_a_link_mid_run_cannot_redirect_the_run(arc
     assert [t["trial"] for t in results.read_summary(moved)["trials"]] == [0, 1]
     assert results.trial_file(moved, 1).is_file() and results.memory_path(moved, 2).is_file()
     manifest = json.loads((moved / results.MANIFEST).read_text())
-    assert {"trial_001.csv", "tau_ilc_002.npy", "tracking.png"} <= set(manifest["files"])
+    assert {"trial_001.npz", "tau_ilc_002.npy", "tracking.png"} <= set(manifest["files"])
     with RunFolder(out):  # the link's target is another folder, free to be taken by another run
         pass
 

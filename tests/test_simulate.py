@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-from fmpy.util import read_csv
 
 from ilc_fmi import results
 from ilc_fmi.simulate import simulate
@@ -33,6 +32,13 @@ class Quiet:
         return lambda fraction: None
 
 
+# A default `ellipse` run (6 trials and the floor, of 9665 samples each) is to stay within 20 MB, a laptop's
+# share: its figures, summary and manifest 1.4 MB, and 275 bytes per sample and trial for the signals, the
+# memories and the reference (CSV takes about 800).
+FIGURES_BYTES = 1.3e6
+BYTES_PER_SAMPLE_AND_TRIAL = (20e6 - FIGURES_BYTES - 0.1e6) / (7 * 9665)
+
+
 def run(archive, out, **kwargs):
     lines = []
     summary = simulate(archive, out=out, echo=lines.append, progress=kwargs.pop("progress", Quiet()), **kwargs)
@@ -56,17 +62,21 @@ def test_ellipse_starts_near_case_i_and_learns_towards_case_ii(full_build, tmp_p
     assert all(b < a for a, b in zip(rms, rms[1:]))
     assert "Table III" in text and "Case II" in text and "floor" in text
 
-    # summary.json as documented; the CSVs read with fmpy; the memories are (N, 7).
+    # summary.json as documented; the trials' .npz read with numpy; the memories are (N, 7).
     on_disk = json.loads((tmp_path / "summary.json").read_text())
     assert on_disk["scenario"] == "ellipse" and [t["trial"] for t in on_disk["trials"]] == [0, 1, 2, 3]
     for key in ("max_abs_error_deg", "mean_abs_error_deg", "rms_error_deg"):
         assert len(on_disk["trials"][0][key]) == 7
-    signals = read_csv(str(tmp_path / "trial_003.csv"))
-    assert len(signals) == 9665 and {"time", "q_d[2]", "q[2]", "e[2]", "tau_ilc[7]"} <= set(signals.dtype.names)
-    np.testing.assert_allclose(signals["e[2]"], signals["q_d[2]"] - signals["q[2]"], atol=1e-9)
+    with np.load(tmp_path / "trial_003.npz") as signals, np.load(tmp_path / "reference.npz") as reference:
+        assert signals["q"].shape == reference["q_d"].shape == (9665, 7) and signals["time"].shape == (9665,)
+        assert {"qd", "tau", "tau_id", "tau_fb", "tau_ilc"} <= set(signals.files)
     assert np.load(tmp_path / "tau_ilc_004.npy").shape == (9665, 7)
     for png in ("tracking.png", "error.png", "convergence.png", "tool_path.png"):
         assert (tmp_path / png).stat().st_size > 10_000
+    # what a default run of all 6 trials and the floor would take, from what these 4 and the floor took
+    data = sum(f.stat().st_size for f in tmp_path.iterdir() if f.suffix in (".npz", ".npy"))
+    assert data / (9665 * 5) <= BYTES_PER_SAMPLE_AND_TRIAL
+    assert sum(f.stat().st_size for f in tmp_path.glob("*.png")) <= FIGURES_BYTES
 
 
 def test_nominal_has_little_to_learn_and_learns_it(full_build, tmp_path):
@@ -103,8 +113,8 @@ def test_same_scenario_same_numbers_and_resume_equals_uninterrupted(make_short_a
     assert [t["trial"] for t in results.read_summary(tmp_path / "c")["trials"]] == [0]
     assert not results.trial_file(tmp_path / "c", 1).exists()
     run(archive, tmp_path / "c", resume=True)
-    for name in ("trial_000.csv", "trial_001.csv", "trial_002.csv", "tau_ilc_001.npy", "tau_ilc_003.npy",
-                 "summary.json"):
+    for name in ("trial_000.npz", "trial_001.npz", "trial_002.npz", "reference.npz", "tau_ilc_001.npy",
+                 "tau_ilc_003.npy", "summary.json"):
         a = (tmp_path / "a" / name).read_bytes()
         assert a == (tmp_path / "b" / name).read_bytes(), name
         assert a == (tmp_path / "c" / name).read_bytes(), name

@@ -51,8 +51,8 @@ def serial(archive, overrides, out, signals=False):
 def same_run(a, b):
     """Two results folders hold the same run, file for file, bit for bit (the memories, and the trials' signals
     where they were kept)."""
-    names = sorted(p.name for p in Path(a).glob("trial_*.csv")) + sorted(p.name for p in Path(a).glob("tau_ilc_*"))
-    assert names and names == sorted(p.name for p in Path(b).glob("trial_*.csv")) + sorted(
+    names = sorted(p.name for p in Path(a).glob("trial_*.npz")) + sorted(p.name for p in Path(a).glob("tau_ilc_*"))
+    assert names and names == sorted(p.name for p in Path(b).glob("trial_*.npz")) + sorted(
         p.name for p in Path(b).glob("tau_ilc_*"))
     for name in names:
         assert (Path(a) / name).read_bytes() == (Path(b) / name).read_bytes(), name
@@ -174,7 +174,7 @@ def test_workers_0_runs_the_points_here_and_resume_runs_nothing_twice(archive, t
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--keep-signals"]) == 0
     assert "[1/1] point_0000 plant.payload_mass=1: 1 trials" in capsys.readouterr().out
-    assert (out / "point_0000" / "trial_000.csv").is_file()
+    assert (out / "point_0000" / "trial_000.npz").is_file()
     assert [row["status"] for row in read_table(out / "points.csv")] == ["done"]
     assert main(["sweep", str(path), "--workers", "0", "--out", str(out), "--resume", "--keep-signals"]) == 0
     text = capsys.readouterr().out

@@ -108,7 +108,7 @@ def test_a_run_deletes_only_what_a_run_wrote_and_keeps_the_users_files(make_shor
     for name in ("notes.png", "my_data.csv", "README.txt"):  # ... and only those
         assert (out / name).read_text() == "the user's own"
     manifest = json.loads((out / results.MANIFEST).read_text())
-    assert "trial_000.csv" in manifest["files"] and "notes.png" not in manifest["files"]
+    assert "trial_000.npz" in manifest["files"] and "notes.png" not in manifest["files"]
 
 
 def test_a_file_with_a_results_name_that_no_run_wrote_makes_the_run_refuse_the_folder(make_short_archive,

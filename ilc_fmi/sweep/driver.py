@@ -49,7 +49,7 @@ def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, re
     """Run `points` (from `plan`) of `sweep` on `archive`; return the points' records in plan order.
 
     A point's folder holds its summary and learning memories, and with `keep_signals` its trials'
-    signals too (CSV, as `simulate` writes them).
+    signals too (.npz, as `simulate` writes them).
 
     `workers` 0 runs the points one after the other in this process, without Dask; otherwise a
     LocalCluster of `workers` processes (default: one per core), or the cluster at `scheduler`;
