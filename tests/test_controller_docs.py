@@ -22,8 +22,8 @@ def packed(controller_fmu):
 def test_page_explains_the_law_the_loop_and_the_host(packed):
     page = packed["documentation/index.html"].decode()
     headings = [h.text_content() for h in lxml.html.document_fromstring(page).iter("h2")]
-    assert headings == ["What the controller does", "Time, steps and the reference", "The trial loop, step by step",
-                        "What the host needs", "Running N trials", "Variables"]
+    assert headings == ["Contents", "Use", "What the controller does", "Time, steps and the reference",
+                        "The trial loop, step by step", "Variables"]
     text = html.unescape(page)
     for needle in ("tau = tau_ilc + tau_id + tau_fb", "tau_fb    = Kp e + Kd de", "tau_ilc'  = tau_ilc + gamma tau_fb",
                    "memory_in", "memory_out", "fmi2Terminate", 'needsExecutionTool="true"', "PyFMI",

@@ -128,7 +128,7 @@ def test_documentation_has_the_platform_table_and_marks_each_host(plant_fmu, pla
         page = archive.read("documentation/index.html").decode()
         folders = sorted({n.split("/")[1] for n in archive.namelist() if n.startswith("binaries/")})
     etree.HTML(page)  # well-formed enough to parse
-    table = page.split("<h2>Platforms</h2>")[1].split("</table>")[0]
+    table = page.split("<h2 id=\"platforms\">Platforms</h2>")[1].split("</table>")[0]
     for folder in folders:
         row = table.split(f"<tr><td><code>{folder}</code></td>")[1].split("</tr>")[0]
         assert "built without zig" not in row and ("tested" in row or "test suite" in row), row

@@ -51,7 +51,8 @@ def build_controller_fmu(build_dir: Path, reference_csv: Path, force: bool = Fal
     build_dir, reference_csv = Path(build_dir), Path(reference_csv)
     reference = read_reference(reference_csv)
     files = _resources(reference_csv)
-    sources = [Path(__file__), Path(documentation.__file__), documentation.RUN_TRIALS]
+    sources = [Path(__file__), Path(documentation.__file__), documentation.RUN_TRIALS,
+               Path(__file__).parent.parent / "html_contents.py"]
     variables = _variables(reference)
     key = _digest(files, extra=[f"pythonfmu {version('pythonfmu')}", json.dumps(variables)]
                   + [path.read_text() for path in sources])

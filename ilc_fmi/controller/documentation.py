@@ -6,12 +6,14 @@ and a test runs that packed file, so the page shows exactly what was run.
 """
 
 import html
+import math
 from pathlib import Path
 from xml.etree import ElementTree
 
 import pythonfmu
 
 from .. import binary_floor
+from ..html_contents import contents_list
 
 RUN_TRIALS = Path(__file__).with_name("run_trials.py")
 
@@ -52,7 +54,7 @@ end
 for i = 1:7
     add_line(mdl, sprintf('controller/%d', i), sprintf('plant/%d', i));
 end
-% Start the arm on the reference: set q0[i] of the plant to the first row of the reference (block dialog).
+% Start the arm on the reference: set q0[i] of the plant to q_d(0) (this page, "Starting on the reference").
 for k = 0:N-1
     set_param([mdl '/controller'], 'trial', num2str(k));
     if k == 0, memory_in = ''; else, memory_in = sprintf('tau_ilc_%d.npy', k); end
@@ -107,7 +109,7 @@ def pre(text):
     return f"<pre>{html.escape(text)}</pre>"
 
 
-LAW_SECTION = f"""<h2>What the controller does</h2>
+LAW_SECTION = f"""<h2 id="law">What the controller does</h2>
 <p>In trial k, at every sample n of the reference (q_d, qd_d, qdd_d), from the measurement (q, qd):</p>
 {pre(LAW)}
 <ul>
@@ -145,6 +147,39 @@ def variables_table(model_description):
             f"<table>\n{head}\n" + "\n".join(nominal) + "\n</table>\n</details>")
 
 
+# The page's sections in order, "Use" first (id, title, level): the contents list links them.
+SECTIONS = (("use", "Use", 2), ("start", "Starting on the reference", 3), ("host", "What the host needs", 3),
+            ("trials", "Running N trials", 3), ("law", "What the controller does", 2),
+            ("time", "Time, steps and the reference", 2), ("loop", "The trial loop, step by step", 2),
+            ("variables", "Variables", 2))
+
+
+def contents():
+    return contents_list(SECTIONS)
+
+
+def reference_start(model_description):
+    """"Starting on the reference": the reference's first sample, which the inputs q, qd start at."""
+    starts = {v.get("name"): float(next(iter(v)).get("start"))
+              for v in ElementTree.fromstring(model_description).iter("ScalarVariable")
+              if v.get("causality") == "input"}
+    joints = range(1, sum(name.startswith("q[") for name in starts) + 1)
+    rows = "\n".join(f"<tr><td>{i}</td><td>{starts[f'q[{i}]']:.9g}</td><td>{math.degrees(starts[f'q[{i}]']):.4f}"
+                     f"</td><td>{starts[f'qd[{i}]']:.9g}</td></tr>" for i in joints)
+    return f"""<h3 id="start">Starting on the reference</h3>
+<p>A trial starts where the bundled reference starts. Its first sample, q_d(0) and qd_d(0), is also the
+start value of the inputs <code>q</code>, <code>qd</code>: set the arm's initial state to it (the plant FMU
+<code>iiwa14.fmu</code>: <code>q0[i]</code>, <code>qd0[i]</code>; its own default is its home posture).</p>
+<table>
+<tr><th>joint</th><th>q_d(0) (rad)</th><th>q_d(0) (deg)</th><th>qd_d(0) (rad/s)</th></tr>
+{rows}
+</table>
+<p>The settled start &mdash; where the arm rests before the trial while this controller holds q_d(0) &mdash;
+is q_d(0) itself at rest with both FMUs at their start values (the controller's model is then the arm's).
+A scenario whose arm differs from the model settles elsewhere: <code>ilc-fmi show SCENARIO</code> prints
+its q_d(0), qd_d(0) and settled q0.</p>"""
+
+
 TESTED = '<span class="tested">Tested</span>'
 UNTESTED = '<span class="untested">Not tested</span>'
 
@@ -176,7 +211,7 @@ def trial_loop(parameters, failure, early_end):
     """"The trial loop, step by step" and the memory's format, the same for both controller FMUs but for when
     parameters can be set, how a failed initialization ends and what an early fmi2Terminate returns (HTML
     fragments)."""
-    return f"""<h2>The trial loop, step by step</h2>
+    return f"""<h2 id="loop">The trial loop, step by step</h2>
 <ol>
 <li>Instantiate the FMU (with logging on, so that its error messages reach you).</li>
 <li>Trial k = 0, 1, 2, &hellip;: <code>fmi2SetupExperiment</code>, <code>fmi2EnterInitializationMode</code>;
@@ -218,9 +253,52 @@ def index_html(model_description, model):
     body = f"""{heading("ilc_controller")} written in Python (numpy) and packed with pythonfmu: it
 needs a Python installation on the machine that runs it (see <a href="#host">What the host needs</a>).</p>
 
+{contents()}
+
+<h2 id="use">Use</h2>
+{reference_start(model_description)}
+
+<h3 id="host">What the host needs</h3>
+<ul>
+<li>CPython 3 (built and tested with 3.11) with numpy &ge; 1.24, scipy &ge; 1.10 and casadi &ge;
+{html.escape(model["casadi_version"])} (the version the nominal model was serialized with);
+<code>resources/requirements.txt</code> lists them. The FMU carries its own Python code (the law, the
+reference and memory readers, pythonfmu's Python part); a package it cannot import makes
+instantiation fail with a message naming the module and the Python that searched for it.</li>
+<li>The model description says <code>needsExecutionTool="true"</code>: the FMU runs only where that
+Python is installed. Some importers refuse such FMUs, PyFMI for one (reported, {untested.lower()} here).</li>
+<li>Python hosts (fmpy, libcosimpy) run the FMU in their own interpreter: {tested}.</li>
+<li>Linux hosts that are not Python (fmusim, the FMU Compliance Checker, Simulink, Modelica tools): the
+binary does not link libpython; start the host with, from the Python that has the packages (built
+as a shared library),
+{pre(C_HOST_RECIPE)}
+{tested} in fmusim (ten full trials, exit status 0 each).</li>
+<li>Linux: <code>binaries/linux64</code> is pythonfmu's own build, which this project does not compile: it
+needs glibc {_pythonfmu_glibc()} or newer (read from its symbol versions), whatever the Python does.</li>
+<li>Windows: <code>binaries/win64</code> is pythonfmu's, with Python on <code>PATH</code>: {untested.lower()}.
+macOS: no binary.</li>
+</ul>
+
+<h3 id="trials">Running N trials</h4>
+<h4>fmpy &mdash; {tested}</h4>
+<p>This script (<code>documentation/run_trials.py</code> in the FMU; a test of this project runs that
+very file) closes the loop on the arm FMU <code>iiwa14.fmu</code> of the same project and prints the
+error of each trial: <code>python run_trials.py ilc_controller.fmu iiwa14.fmu 4 0.001</code>.</p>
+{pre(RUN_TRIALS.read_text())}
+<h4>Simulink &mdash; {untested} (no MATLAB here)</h4>
+<p>With the FMU Import block; each <code>sim</code> is one trial. Block parameter names and port numbers
+can differ between releases: check them in the block dialog. pythonfmu FMUs are reported to fail to
+load when Python is not on <code>PATH</code> (pythonfmu issue #110).</p>
+{pre(SIMULINK)}
+<h4>A Modelica tool &mdash; {untested}</h4>
+<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
+them in a small model and simulate it once per trial with the trial index as a parameter. The names of
+the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
+{pre(MODELICA)}
+
 {LAW_SECTION}
 
-<h2>Time, steps and the reference</h2>
+<h2 id="time">Time, steps and the reference</h2>
 <ul>
 {reference_and_sampling(dt, duration)}
 <li><b>Any fixed communication step h.</b> The first <code>fmi2DoStep</code> (at t = 0) fixes h for
@@ -245,45 +323,7 @@ pythonfmu 0.7.0 reports every Python exception as <code>fmi2Fatal</code>, and on
             "the call returns <code>fmi2OK</code> (pythonfmu 0.7.0 returns it from <code>fmi2Terminate</code> "
             "whatever its Python side reports; the message's status is <code>fmi2Warning</code>)")}
 
-<h2 id="host">What the host needs</h2>
-<ul>
-<li>CPython 3 (built and tested with 3.11) with numpy &ge; 1.24, scipy &ge; 1.10 and casadi &ge;
-{html.escape(model["casadi_version"])} (the version the nominal model was serialized with);
-<code>resources/requirements.txt</code> lists them. The FMU carries its own Python code (the law, the
-reference and memory readers, pythonfmu's Python part); a package it cannot import makes
-instantiation fail with a message naming the module and the Python that searched for it.</li>
-<li>The model description says <code>needsExecutionTool="true"</code>: the FMU runs only where that
-Python is installed. Some importers refuse such FMUs, PyFMI for one (reported, {untested.lower()} here).</li>
-<li>Python hosts (fmpy, libcosimpy) run the FMU in their own interpreter: {tested}.</li>
-<li>Linux hosts that are not Python (fmusim, the FMU Compliance Checker, Simulink, Modelica tools): the
-binary does not link libpython; start the host with, from the Python that has the packages (built
-as a shared library),
-{pre(C_HOST_RECIPE)}
-{tested} in fmusim (ten full trials, exit status 0 each).</li>
-<li>Linux: <code>binaries/linux64</code> is pythonfmu's own build, which this project does not compile: it
-needs glibc {_pythonfmu_glibc()} or newer (read from its symbol versions), whatever the Python does.</li>
-<li>Windows: <code>binaries/win64</code> is pythonfmu's, with Python on <code>PATH</code>: {untested.lower()}.
-macOS: no binary.</li>
-</ul>
-
-<h2>Running N trials</h2>
-<h3>fmpy &mdash; {tested}</h3>
-<p>This script (<code>documentation/run_trials.py</code> in the FMU; a test of this project runs that
-very file) closes the loop on the arm FMU <code>iiwa14.fmu</code> of the same project and prints the
-error of each trial: <code>python run_trials.py ilc_controller.fmu iiwa14.fmu 4 0.001</code>.</p>
-{pre(RUN_TRIALS.read_text())}
-<h3>Simulink &mdash; {untested} (no MATLAB here)</h3>
-<p>With the FMU Import block; each <code>sim</code> is one trial. Block parameter names and port numbers
-can differ between releases: check them in the block dialog. pythonfmu FMUs are reported to fail to
-load when Python is not on <code>PATH</code> (pythonfmu issue #110).</p>
-{pre(SIMULINK)}
-<h3>A Modelica tool &mdash; {untested}</h3>
-<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
-them in a small model and simulate it once per trial with the trial index as a parameter. The names of
-the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
-{pre(MODELICA)}
-
-<h2>Variables</h2>
+<h2 id="variables">Variables</h2>
 {variables_table(model_description)}"""
     return (
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"/><title>ilc_controller</title>\n"

@@ -46,6 +46,7 @@ def _inputs_digest(reference_csv: Path, built) -> str:
     paths = [locations.FMU_SRC / name for name in HAND_WRITTEN] + [HERE / name for name in GENERATORS]
     borrowed = ("c_variables.py", "codegen.py", "model_description.py", "variables.py", "build.py")
     paths += [HERE.parent / "plant" / name for name in borrowed]
+    paths.append(HERE.parent / "html_contents.py")
     paths += [HERE.parent / "robot" / name for name in ("dynamics.py", "parameters.py", "data.py", "iiwa14.json")]
     paths += [HERE.parent / "toolchain.py"]
     for path in paths:

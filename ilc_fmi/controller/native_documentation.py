@@ -11,10 +11,12 @@ from .documentation import (
     STYLE,
     TESTED,
     UNTESTED,
+    contents,
     heading,
     modelica_model,
     pre,
     reference_and_sampling,
+    reference_start,
     simulink_script,
     trial_loop,
     variables_table,
@@ -44,9 +46,40 @@ def index_html(model_description, dt, duration, platforms):
 variables, the behaviour and the messages of the Python-backed <code>ilc_controller.fmu</code> of the same
 project, whose outputs and learning memories it reproduces to rounding.</p>
 
+{contents()}
+
+<h2 id="use">Use</h2>
+{reference_start(model_description)}
+
+<h3 id="host">What the host needs</h3>
+<p>Nothing but the FMU: no Python, no other library (<code>needsExecutionTool="false"</code>). It holds</p>
+<ul>{binaries}</ul>
+<p>and its C sources (<code>sources/</code>, C99, listed in the model description) for any other platform:
+compile the files of <code>SourceFiles</code> with <code>-I sources</code> into a shared library named
+<code>{MODEL_IDENTIFIER}</code>. Paths (<code>reference</code>, <code>memory_in</code>,
+<code>memory_out</code>) are absolute or relative to the host's working directory; only regular files
+are read, and memories are replaced atomically.</p>
+
+<h3 id="trials">Running N trials</h4>
+<h4>fmpy &mdash; {tested}</h4>
+<p>This script (<code>documentation/run_trials.py</code> in the FMU, the one the Python-backed FMU ships)
+closes the loop on the arm FMU <code>iiwa14.fmu</code> of the same project and prints the error of each
+trial: <code>python run_trials.py {FMU_NAME} iiwa14.fmu 4 0.001</code>.</p>
+{pre(RUN_TRIALS.read_text())}
+<p>Reference-FMUs <code>fmusim</code> runs a trial from an input file of q and qd: {tested}.</p>
+<h4>Simulink &mdash; {untested} (no MATLAB here)</h4>
+<p>With the FMU Import block; each <code>sim</code> is one trial. Block parameter names and port numbers
+can differ between releases: check them in the block dialog.</p>
+{pre(simulink_script(FMU_NAME, python_host=False))}
+<h4>A Modelica tool &mdash; {untested}</h4>
+<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
+them in a small model and simulate it once per trial with the trial index as a parameter. The names of
+the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
+{pre(modelica_model(MODEL_IDENTIFIER))}
+
 {LAW_SECTION}
 
-<h2>Time, steps and the reference</h2>
+<h2 id="time">Time, steps and the reference</h2>
 <ul>
 {reference_and_sampling(dt, duration)}
 <li><b>Any fixed communication step h.</b> The first <code>fmi2DoStep</code> (at t = 0) fixes h for
@@ -68,33 +101,7 @@ again.</li>
             "(a wrong parameter or file ends the call with <code>fmi2Error</code> and a one-line message naming it)",
             "the call returns <code>fmi2Warning</code>")}
 
-<h2 id="host">What the host needs</h2>
-<p>Nothing but the FMU: no Python, no other library (<code>needsExecutionTool="false"</code>). It holds</p>
-<ul>{binaries}</ul>
-<p>and its C sources (<code>sources/</code>, C99, listed in the model description) for any other platform:
-compile the files of <code>SourceFiles</code> with <code>-I sources</code> into a shared library named
-<code>{MODEL_IDENTIFIER}</code>. Paths (<code>reference</code>, <code>memory_in</code>,
-<code>memory_out</code>) are absolute or relative to the host's working directory; only regular files
-are read, and memories are replaced atomically.</p>
-
-<h2>Running N trials</h2>
-<h3>fmpy &mdash; {tested}</h3>
-<p>This script (<code>documentation/run_trials.py</code> in the FMU, the one the Python-backed FMU ships)
-closes the loop on the arm FMU <code>iiwa14.fmu</code> of the same project and prints the error of each
-trial: <code>python run_trials.py {FMU_NAME} iiwa14.fmu 4 0.001</code>.</p>
-{pre(RUN_TRIALS.read_text())}
-<p>Reference-FMUs <code>fmusim</code> runs a trial from an input file of q and qd: {tested}.</p>
-<h3>Simulink &mdash; {untested} (no MATLAB here)</h3>
-<p>With the FMU Import block; each <code>sim</code> is one trial. Block parameter names and port numbers
-can differ between releases: check them in the block dialog.</p>
-{pre(simulink_script(FMU_NAME, python_host=False))}
-<h3>A Modelica tool &mdash; {untested}</h3>
-<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
-them in a small model and simulate it once per trial with the trial index as a parameter. The names of
-the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
-{pre(modelica_model(MODEL_IDENTIFIER))}
-
-<h2>Variables</h2>
+<h2 id="variables">Variables</h2>
 {variables_table(model_description)}"""
     return (
         f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"/><title>{MODEL_IDENTIFIER}</title>\n"

@@ -79,7 +79,7 @@ def _wrapper_paths(edition: Edition) -> list[Path]:
 
 def _input_files(edition: Edition) -> list[Path]:
     files = [p for d in (PACKAGE_DIR, ROBOT_DIR) for p in d.iterdir() if p.suffix in (".py", ".json")]
-    files += [PACKAGE_DIR.parent / "toolchain.py", *_wrapper_paths(edition)]
+    files += [PACKAGE_DIR.parent / "toolchain.py", PACKAGE_DIR.parent / "html_contents.py", *_wrapper_paths(edition)]
     return sorted(files)
 
 

@@ -4,6 +4,7 @@ each was tested, how to use it in fmpy, fmusim, Modelica tools and Simulink, the
 from html import escape
 
 from .. import toolchain
+from ..html_contents import contents_list
 from .variables import (
     DEFAULT_N_SUBSTEPS,
     PLATFORM_SINES,
@@ -159,6 +160,13 @@ torques, the output ports give q and qd. Simulink does not compile <code>sources
 its platform (see the table above).</p>"""
 
 
+# The page's sections in order, "Use" first (id, title, level): the contents list links them.
+SECTIONS = (("use", "Use", 2), ("start", "Starting on the reference", 3), ("platforms", "Platforms", 2),
+            ("model", "Model", 2), ("disturbance", "Disturbance: a robot on a wheeled mobile platform", 2),
+            ("measurement", "Measurement and communication", 2), ("cosimulation", "Co-Simulation", 2),
+            ("sources", "Sources", 2), ("variables", "Variables", 2))
+
+
 def documentation_html(fmi_version: str = "2.0", platforms=("linux64",)) -> str:
     """The page for the FMI 2.0 or 3.0 edition whose binaries are `platforms` (folder names)."""
     v = "fmi2" if fmi_version == "2.0" else "fmi3"
@@ -202,7 +210,26 @@ LBR iiwa 14 R820. Input: joint torques. Outputs and continuous states: joint ang
 inertial set, no friction, no armature, no payload, gravity 9.81 m/s&sup2; along &minus;z of the base, no
 disturbance, no torque limit.</p>
 
-<h2>Model</h2>
+{contents_list(SECTIONS)}
+
+<h2 id="use">Use</h2>
+<h3 id="start">Starting on the reference</h3>
+<p>The initial state is (<code>q0</code>, <code>qd0</code>), by default the home posture at rest. To start a
+trial on a reference, set them to its first sample q_d(0), qd_d(0): the controller FMU
+<code>ilc_controller.fmu</code> of the same project lists its reference's under "Starting on the reference",
+and <code>ilc-fmi show SCENARIO</code> prints a scenario's, with the settled start (where the arm rests under
+the controller before the trial) when the scenario starts settled.</p>
+{_use(fmi_version, fmu)}
+
+<h2 id="platforms">Platforms</h2>
+<table>
+<tr><th>binaries/</th><th>runs on</th><th>built with</th><th>tested</th></tr>
+{_platform_rows(fmi_version, platforms)}
+</table>
+<p>Every binary needs nothing but the operating system's C runtime (glibc and libm on Linux, the Universal C
+Runtime on Windows, libSystem on macOS). {darwin_note}</p>
+
+<h2 id="model">Model</h2>
 <p>Kinematics follow the modified Denavit&ndash;Hartenberg table of the arm: frame <i>i</i> is reached from frame
 <i>i</i>&minus;1 by RotX(&alpha;<sub>i</sub>) TransX(a<sub>i</sub>) RotZ(q<sub>i</sub>) TransZ(d<sub>i</sub>),
 with d<sub>7</sub> = 0.126 m at the flange; the tool point lies 0.061 m further along z<sub>7</sub>. The
@@ -225,7 +252,7 @@ der(qd) = M(q)^-1 (tau_a - C(q, qd) qd - G(q, g_eff) - tau_f(qd))
 from its exact Jacobian, solved by an LDL<sup>T</sup> factorisation), with all parameters symbolic, so a change
 of any parameter needs no new code.</p>
 
-<h2>Disturbance: a robot on a wheeled mobile platform</h2>
+<h2 id="disturbance">Disturbance: a robot on a wheeled mobile platform</h2>
 <p>The base of the arm stands on a platform on wheels. It is not quite level and it moves. Both effects reach
 the arm only through the gravity vector seen in the base frame, which replaces
 (<code>gravity_x</code>, <code>gravity_y</code>, <code>gravity_z</code>) = g in the dynamics:</p>
@@ -256,7 +283,7 @@ even frequency grid with phases drawn per trial (a second random stream, which l
 were). <code>friction_variation</code> scales each joint's damping and Coulomb friction per trial by
 1 + variation N(0, 1).</p>
 
-<h2>Measurement and communication</h2>
+<h2 id="measurement">Measurement and communication</h2>
 <p>What the plant reports can be what a controller of the real arm sees: <code>encoder_resolution</code>
 (Co-Simulation) rounds the reported <code>q</code> to the encoder's grid; <code>velocity_from_position</code>
 (Co-Simulation) reports <code>qd</code> as the backward difference of the reported <code>q</code> over the last
@@ -269,7 +296,7 @@ q). In Co-Simulation, <code>input_delay</code> delays the torque command by whol
 <code>input_jitter</code> by up to that many more, drawn per step from (seed, trial, step); a command never
 replaces a newer one. All are off by default.</p>
 
-<h2>Co-Simulation</h2>
+<h2 id="cosimulation">Co-Simulation</h2>
 <p>Each <code>{v}DoStep</code> from t to t + h takes <code>n_substeps</code> (default {DEFAULT_N_SUBSTEPS})
 classical Runge&ndash;Kutta steps of equal size, with the torque held at its value at t and the disturbance
 evaluated at the stage times. The step ends exactly on t + h; variable communication step sizes are accepted.
@@ -293,18 +320,7 @@ returns <code>{v}Discard</code>: the step is not taken, the values stay those of
 <code>{v}Terminate</code> may follow, as the standard allows after a discard (after <code>{v}Error</code> only
 <code>{v}Reset</code> or <code>{v}FreeInstance</code>).</p>
 
-<h2>Platforms</h2>
-<table>
-<tr><th>binaries/</th><th>runs on</th><th>built with</th><th>tested</th></tr>
-{_platform_rows(fmi_version, platforms)}
-</table>
-<p>Every binary needs nothing but the operating system's C runtime (glibc and libm on Linux, the Universal C
-Runtime on Windows, libSystem on macOS). {darwin_note}</p>
-
-<h2>Use</h2>
-{_use(fmi_version, fmu)}
-
-<h2>Sources</h2>
+<h2 id="sources">Sources</h2>
 <p><code>sources/</code> builds the binary on any platform with a C99 or C++ compiler ({build_hint}). It holds</p>
 <ul>
 <li><code>{v}Functions.c</code> &mdash; the FMI {fmi_version} API, mapped onto</li>
@@ -327,7 +343,7 @@ the FMI functions and every internal function and table then carry the prefix, s
 prefixes link into one program. The sources compile warning-free with <code>-Wall -Wextra -Werror</code> as C99
 and as C++. The shipped binaries were built with <code>{' '.join(toolchain.CFLAGS)}</code>.</p>
 
-<h2>Variables</h2>
+<h2 id="variables">Variables</h2>
 <p>{variables_note}</p>
 <table>
 <tr><th>name</th><th>vr</th><th>type</th><th>causality</th><th>variability</th><th>unit</th><th>start</th>
