@@ -222,15 +222,30 @@ def plot_run(folder, summary, curves):
     fig.suptitle(f"{name}: tool point error (distance from the desired point)")
     save(fig, "tool_error.png")
 
-    fig, ax = plt.subplots(figsize=(6, 6))
-    ax.plot(curves.tool_d[:, 0] * 1000, curves.tool_d[:, 1] * 1000, "k-", lw=1.0, label="desired")
+    # the tool point's path in all three planes of the base frame (the error of a joint-space law is rarely in one
+    # plane), and the error along each axis over time
+    fig, axes = plt.subplots(2, 2, figsize=(11, 10))
+    for ax, (i, k) in zip(axes.flat, ((0, 1), (0, 2), (1, 2))):
+        ax.plot(curves.tool_d[:, i] * 1000, curves.tool_d[:, k] * 1000, "k-", lw=1.0, label="desired")
+        for s, style, label in shown:
+            path = curves.tool[s["trial"]]
+            ax.plot(path[:, i] * 1000, path[:, k] * 1000, style + ("--" if style == "r" else ":"), lw=1.0,
+                    label=label)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(f"{'xyz'[i]} (mm)")
+        ax.set_ylabel(f"{'xyz'[k]} (mm)")
+        ax.set_title(f"{'XYZ'[i]}{'XYZ'[k]} plane", fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    along = axes[1, 1]
     for s, style, label in shown:
-        path = curves.tool[s["trial"]]
-        ax.plot(path[:, 0] * 1000, path[:, 1] * 1000, style + ("--" if style == "r" else ":"), lw=1.0, label=label)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(f"{name}: tool point in the base XY plane")
+        error_mm = 1000 * (curves.tool[s["trial"]] - curves.tool_d)
+        for axis, dash in zip(range(3), ("-", "--", ":")):
+            along.plot(curves.time, error_mm[:, axis], dash, color=style, lw=1.0, label=f"{label}, {'xyz'[axis]}")
+    along.set_xlabel("t (s)")
+    along.set_ylabel("tool point error (mm)")
+    along.set_title("error along each axis: tool - desired", fontsize=10)
+    along.grid(alpha=0.3)
+    along.legend(fontsize=7, ncol=2)
+    fig.suptitle(f"{name}: tool point path in the base frame")
     save(fig, "tool_path.png")

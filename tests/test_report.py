@@ -56,3 +56,37 @@ def test_a_hundred_trials_still_draw_readable_figures(tmp_path):
             folder.start("many.ssp", "", keep_previous=False)
             report.plot_run(folder, {"scenario": "many", "settings": {}, "trials": trials}, curves)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(report.PLOTS + (results.MANIFEST,))
+
+
+def test_the_tool_path_is_drawn_in_all_three_planes_with_its_error_along_each_axis(tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    drawn, save = {}, matplotlib.figure.Figure.savefig
+
+    def record(figure, target, **options):
+        drawn[figure._suptitle.get_text()] = [(ax.get_xlabel(), ax.get_ylabel(), {line.get_label(): line.get_ydata()
+                                               for line in ax.get_lines()}) for ax in figure.axes]
+        save(figure, target, **options)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", record)
+    samples = 50
+    t = np.linspace(0, 1, samples)
+    tool_d = np.column_stack([np.cos(t), np.sin(t), 0.4 + 0 * t])
+    off = tool_d + [0.0, 0.0, -0.05]  # below the path: seen in XZ and YZ only
+    trials = [{"trial": k, "max_abs_error_deg": [1.0] * 7, "rms_error_deg": [0.5] * 7, "rms_tau_fb_Nm": [1.0] * 7,
+               "rms_tau_ilc_Nm": [1.0] * 7, "max_tool_error_mm": 50.0, "rms_tool_error_mm": 50.0} for k in (0, 1)]
+    signals = {"q": np.zeros((samples, 7)), "e": np.zeros((samples, 7)), "trial": 0}
+    curves = report.RunCurves(time=t, q_d=np.zeros((samples, 7)), first=signals, last=dict(signals, trial=1),
+                              tau_ilc={1: np.zeros((samples, 7))}, tool_d=tool_d, tool={0: off, 1: tool_d})
+    with results.RunFolder(tmp_path) as folder:
+        folder.start("path.ssp", "", keep_previous=False)
+        report.plot_run(folder, {"scenario": "path", "settings": {}, "trials": trials}, curves)
+    panels = drawn["path: tool point path in the base frame"]
+    assert [(x, y) for x, y, _ in panels] == [("x (mm)", "y (mm)"), ("x (mm)", "z (mm)"), ("y (mm)", "z (mm)"),
+                                               ("t (s)", "tool point error (mm)")]
+    assert all(list(lines) == ["desired", "trial 0", "trial 1"] for _, _, lines in panels[:3])
+    np.testing.assert_allclose(panels[1][2]["trial 0"], 1000 * off[:, 2])  # the XZ plane shows the drop
+    along = panels[3][2]
+    assert list(along) == [f"trial {k}, {axis}" for k in (0, 1) for axis in "xyz"]
+    np.testing.assert_allclose(along["trial 0, z"], -50.0)
+    np.testing.assert_allclose(along["trial 0, x"], 0.0, atol=1e-12)
