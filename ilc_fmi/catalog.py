@@ -11,6 +11,7 @@ import json
 import re
 from pathlib import Path
 
+from .console_table import table_text
 from .locations import SCENARIO_DIR, SWEEP_DIR
 from .overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
 from .scenario import parameter_range
@@ -61,15 +62,11 @@ def _summary_line(source):
         description = " ".join(str(read_source(source).get("description", "")).split())
     except ScenarioError:
         return None
-    first = description.split(". ")[0].rstrip(".")
-    return first if len(first) <= 100 else first[:97] + "..."
+    return description.split(". ")[0].rstrip(".")
 
 
 def format_listing(rows):
-    width = max((len(name) for name, _, _ in rows), default=4)
-    lines = [f"{'name':<{width}}  {'where':<8}  description"]
-    lines += [f"{name:<{width}}  {where:<8}  {text}" for name, where, text in rows]
-    return "\n".join(lines)
+    return table_text(("name", "where", "description"), rows)
 
 
 def parameters_used(unit):

@@ -132,10 +132,9 @@ def _sweep(args):
 
 def _sweeps(args):
     from . import catalog
+    from .console_table import table_text
 
-    rows = catalog.sweep_listing()
-    width = max((len(name) for name, _ in rows), default=4)
-    print("\n".join([f"{'name':<{width}}  question"] + [f"{name:<{width}}  {text}" for name, text in rows]))
+    print(table_text(("name", "question"), catalog.sweep_listing()))
     return 0
 
 

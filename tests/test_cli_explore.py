@@ -365,3 +365,22 @@ def test_the_readme_lists_every_scenario_key():
              "`[controller] nominal_set`", "`[controller] implementation`", "`[plant] NAME = value`",
              "`[controller] NAME = value`"]
     assert [k for k in keys if k not in table] == []
+
+
+def test_listings_wrap_a_long_cell_in_its_column_on_a_terminal_and_keep_rows_whole_elsewhere(monkeypatch):
+    import os
+
+    from ilc_fmi.console_table import table_text
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    rows = [("short", "one"), ("long", " ".join(["word"] * 30))]
+    piped = table_text(("name", "text"), rows, io.StringIO()).splitlines()
+    assert piped == ["name   text", "short  one", "long   " + " ".join(["word"] * 30)]
+    monkeypatch.setattr("shutil.get_terminal_size", lambda *_: os.terminal_size((40, 24)))
+    shown = table_text(("name", "text"), rows, Terminal()).splitlines()
+    assert len(shown) > 3 and max(map(len, shown)) <= 40
+    assert all(line.startswith("       word") for line in shown[3:])  # continued under its own column
+    assert " ".join(" ".join(line[7:] for line in shown[2:]).split()) == rows[1][1]
