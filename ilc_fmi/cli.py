@@ -226,7 +226,7 @@ def parser():
     simulate.add_argument("--quiet", action="store_true", help="print only warnings and errors")
     simulate.add_argument("--csv", action="store_true",
                           help="write each trial's signals as CSV, every signal as text, instead of one compressed "
-                          ".npz (lossless; numpy.load reads it), at 2.5 times the size")
+                          ".npz (lossless; numpy.load reads it), at 3.5 times the size")
     simulate.add_argument("--summary-only", action="store_true",
                           help="write no trial signals (nor the figures drawn from them): summary.json and the "
                           "learning memories only (ellipse: 3.3 MB instead of 19.4 MB)")

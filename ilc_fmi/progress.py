@@ -39,3 +39,30 @@ class Progress:
                             completed=self.done + fraction)
 
         return update
+
+
+class PointsProgress:
+    """A bar over a sweep's points on a terminal, with the sweep's time left; nothing otherwise (the points'
+    lines say how far it is). Use as a context manager around the points; `done(n)` after each one."""
+
+    def __init__(self, total, stream=None):
+        stream = stream or sys.stderr
+        self.bar = None
+        if stream.isatty() and total:
+            self.bar = Bar(TextColumn("points"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                           TimeRemainingColumn(), TextColumn("left"),
+                           console=Console(file=stream, force_terminal=True), transient=True)
+            self.task = self.bar.add_task("points", total=total)
+
+    def __enter__(self):
+        if self.bar is not None:
+            self.bar.start()
+        return self
+
+    def done(self, n):
+        if self.bar is not None:
+            self.bar.update(self.task, completed=n)
+
+    def __exit__(self, *_):
+        if self.bar is not None:
+            self.bar.stop()

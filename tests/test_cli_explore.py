@@ -384,3 +384,22 @@ def test_listings_wrap_a_long_cell_in_its_column_on_a_terminal_and_keep_rows_who
     assert len(shown) > 3 and max(map(len, shown)) <= 40
     assert all(line.startswith("       word") for line in shown[3:])  # continued under its own column
     assert " ".join(" ".join(line[7:] for line in shown[2:]).split()) == rows[1][1]
+
+
+def test_a_sweeps_bar_counts_its_points_on_a_terminal_only():
+    from ilc_fmi.progress import PointsProgress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen, piped = Terminal(), io.StringIO()
+    for stream in (screen, piped):
+        with PointsProgress(3, stream) as bar:
+            bar.done(1)
+            if bar.bar is not None:
+                bar.bar.refresh()  # draw it now, not at rich's next tick
+            bar.done(2)
+    drawn = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())
+    assert re.search(r"points \S+ 1/3 [0-9:-]+ left", drawn) and "2/3" in drawn, drawn
+    assert piped.getvalue() == ""

@@ -24,6 +24,7 @@ from pathlib import Path
 from .. import results
 from ..eta import duration_text, time_left
 from ..owned_folder import OwnedFolder
+from ..progress import PointsProgress
 from ..state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
 from .execute import OnDask, Serial, run_point, unpack_point
 from .plots import PLOTS
@@ -97,7 +98,7 @@ def _run(sweep, points, archive, owned, workers, scheduler, resume, echo, task, 
     by_folder = {record["point"]: record for record in records}
     engine = Serial() if workers == 0 else OnDask(workers, scheduler, dask_config)
     started = written = time.perf_counter()
-    with engine:
+    with engine, PointsProgress(len(jobs)) as bar:
         if jobs and engine.dashboard:
             echo(f"dashboard: {engine.dashboard}")
         for n, (key, outcome) in enumerate(engine.run(task, jobs, archive=shipped), start=1):
@@ -116,6 +117,7 @@ def _run(sweep, points, archive, owned, workers, scheduler, resume, echo, task, 
                 _write(owned, state, sweep)
                 written = time.perf_counter()
             echo(_progress_line(n, len(jobs), record, time.perf_counter() - started))
+            bar.done(n)
     failed = sum(r["status"] == "failed" for r in records)
     diverged = sum(r["status"] == "diverged" for r in records)
     if plot and any(r["trials"] for r in records):
