@@ -163,12 +163,10 @@ def describe(scenario, pattern=None):
             continue
         table = [(r["name"], ("*" if r["set"] else " ") + _text(r["value"]), r["unit"], _range(r["min"], r["max"]),
                   r["description"]) for r in chosen]
-        widths = [max(len(t[i]) for t in table) for i in range(4)]
         unit = scenario.units[role]
         lines.append(f"{role} ({unit.fmu.name}, {len(chosen)} {'matching ' if pattern else ''}parameters, a vector "
                      "on one line; * = set by the scenario):")
-        lines += [f"  {n:<{widths[0]}}  {v:<{widths[1]}}  {u:<{widths[2]}}  {s:<{widths[3]}}  {d}".rstrip()
-                  for n, v, u, s, d in table]
+        lines.append(table_text(None, table, indent=2))
     return "\n".join(line for line in lines if line is not None)
 
 

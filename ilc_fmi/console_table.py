@@ -11,13 +11,16 @@ from rich.table import Table
 UNWRAPPED = 100_000  # columns: wide enough that no row wraps
 
 
-def table_text(headers, rows, stream=None):
-    """`rows` (tuples of str) under `headers`, as the text to print on `stream` (default standard output)."""
+def table_text(headers, rows, stream=None, indent=0):
+    """`rows` (tuples of str) under `headers` (None: no header row), `indent` spaces in, as the text to print
+    on `stream` (default standard output)."""
     stream = stream or sys.stdout
     width = shutil.get_terminal_size().columns if stream.isatty() else UNWRAPPED
-    table = Table(*headers, box=None, pad_edge=False, padding=(0, 2, 0, 0))
+    columns = headers or [""] * max((len(row) for row in rows), default=0)
+    table = Table(*columns, show_header=headers is not None, box=None, pad_edge=False, padding=(0, 2, 0, 0))
     for row in rows:
         table.add_row(*row)
     buffer = io.StringIO()
-    Console(file=buffer, width=width, force_terminal=False, color_system=None).print(table)
-    return "\n".join(line.rstrip() for line in buffer.getvalue().splitlines())
+    Console(file=buffer, width=width - indent, force_terminal=False, color_system=None, markup=False, emoji=False,
+            highlight=False).print(table)  # cells are plain text: "[n]" or ":x:" stay as they are
+    return "\n".join((" " * indent + line).rstrip() for line in buffer.getvalue().splitlines())

@@ -376,9 +376,10 @@ def test_listings_wrap_a_long_cell_in_its_column_on_a_terminal_and_keep_rows_who
         def isatty(self):
             return True
 
-    rows = [("short", "one"), ("long", " ".join(["word"] * 30))]
+    rows = [("short", "tau[n + 1] :x:"), ("long", " ".join(["word"] * 30))]
     piped = table_text(("name", "text"), rows, io.StringIO()).splitlines()
-    assert piped == ["name   text", "short  one", "long   " + " ".join(["word"] * 30)]
+    assert piped == ["name   text", "short  tau[n + 1] :x:", "long   " + " ".join(["word"] * 30)]  # text as given
+    assert table_text(None, rows, io.StringIO(), indent=2).splitlines()[0] == "  short  tau[n + 1] :x:"
     monkeypatch.setattr("shutil.get_terminal_size", lambda *_: os.terminal_size((40, 24)))
     shown = table_text(("name", "text"), rows, Terminal()).splitlines()
     assert len(shown) > 3 and max(map(len, shown)) <= 40
