@@ -34,9 +34,9 @@ class Progress:
                 return
             if self.task is None:
                 self.task = self.bar.add_task(label, total=1 + left)
-            self.bar.start()
             self.bar.update(self.task, description=label, total=self.done + 1 + left,
                             completed=self.done + fraction)
+            self.bar.start()  # after the update: the bar comes back with this trial, not the last one
 
         return update
 
