@@ -16,10 +16,10 @@ from .analysis import criteria
 from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import parse_memory
-from .eta import duration_text
 from .initial_state import at_rest, joint_vector, parameter_value, trial_start
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
+from .progress import Progress
 from .reference_file import Reference, read_reference
 from .robot.kinematics import kinematics_functions
 from .scenario import load_scenario
@@ -33,41 +33,6 @@ DIVERGENCE_BOUND_DEG = 45.0  # far beyond any tracking error: the arm is running
 DIVERGENCE_RISE = 1.5
 
 STEP_TOLERANCE = 1e-5  # relative: a step this close to the reference's period is that period (the controller's)
-
-
-class Progress:
-    """A one-line progress bar on a terminal, with the time left in the run; nothing between trials when output
-    is not a terminal (the trial lines say how far the run is)."""
-
-    def __init__(self, stream=None, quiet=False):
-        self.stream = stream or sys.stderr
-        self.live = self.stream.isatty() and not quiet
-        self.durations = []  # seconds of each trial this run has finished
-
-    def trial(self, label, left=0):
-        """The bar of one trial, `left` trials to come after it: update(fraction done)."""
-        started = clock.perf_counter()
-        width = [0]
-
-        def update(fraction):
-            elapsed = clock.perf_counter() - started
-            if fraction >= 1.0:
-                self.durations.append(elapsed)
-            if not self.live:
-                return
-            if fraction >= 1.0:
-                self.stream.write("\r" + " " * width[0] + "\r")
-            else:
-                this_trial = elapsed / fraction if fraction > 0 else 0.0  # at its pace so far
-                per_trial = np.mean(self.durations) if self.durations else this_trial
-                remaining = this_trial - elapsed + left * per_trial
-                bar = "#" * int(30 * fraction)
-                text = f"\r{label} [{bar:<30}] {100 * fraction:5.1f}%, {duration_text(remaining)} left"
-                width[0] = max(width[0], len(text))
-                self.stream.write(text)
-            self.stream.flush()
-
-        return update
 
 
 def _check_time_grid(scenario, reference, where):
@@ -176,7 +141,7 @@ class _Options:
     count: int  # trials to have in the end
     resume: bool
     chosen: bool  # the user named the results folder
-    compact: bool  # trial signals as compressed .npz instead of CSV
+    compact: bool  # trial signals as compressed .npz, else CSV
     signals: bool  # write each trial's signals at all (without: the summary and the memories only)
     plots: bool  # draw the run's figures at the end
     echo: object
@@ -185,12 +150,13 @@ class _Options:
 
 
 def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=None, overrides=None, warn=None,
-             compact=False, plots=True, signals=True):
+             compact=True, plots=True, signals=True):
     """Run a scenario's trials; return the summary. Results go to `out` (default results/<archive name>).
 
     `overrides` ({name: text}, as `--set` takes them) are set over the archive's values; `warn`
     (default: standard error) hears that the run looks divergent; `compact` writes each trial's
-    signals as one compressed .npz (lossless, numpy.load reads it) instead of CSV; without `plots`
+    signals as one compressed .npz (lossless, numpy.load reads it; the reference once, in reference.npz),
+    without it as CSV; without `plots`
     the figures are left out (a sweep's points: they cost more than a short run's trials); without
     `signals` neither the trials' and the floor's signals nor the figures drawn from them are written,
     only the summary and the learning memories.
@@ -260,7 +226,7 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
         if summary.get("compact", False) != options.compact:
             raise results.ResultsError(f"{out}: the run being resumed writes its trials as "
                                        f"{'.npz' if summary.get('compact') else 'CSV'}; resume it "
-                                       f"{'with' if summary.get('compact') else 'without'} --compact")
+                                       f"{'without' if summary.get('compact') else 'with'} --csv")
         if summary.get("signals", True) != options.signals:
             kept = summary.get("signals", True)
             raise results.ResultsError(f"{out}: the run being resumed {'writes' if kept else 'does not write'} "
@@ -292,6 +258,8 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
         "trials": done,
     }
     folder.record("summary.json")
+    if options.signals and options.compact:
+        folder.write(results.REFERENCE_SIGNALS, results.reference_writer(reference.time, reference.q_d))
     reference_parameter = {"reference": str(reference_path)}
     tool_d = _tool_path(reference.q_d)
     with Master(scenario, reference.time) as master:
@@ -333,7 +301,7 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
             echo("floor: trial 0 with the plant's own inverse dynamics as feedforward ...")
             floor_signals = _run_floor(master, scenario, reference, reference_parameter, progress)
             if options.signals:
-                name = "floor.npz" if options.compact else "floor.csv"
+                name = results.floor_name(options.compact)
                 folder.write(name, results.signals_writer(name, reference.time, floor_signals))
             summary["floor"] = results.error_statistics(floor_signals["e"])
             results.write_summary(folder, summary)
@@ -357,8 +325,8 @@ def _plot(folder, summary, reference, tool_d, options):
     for name in report.PLOTS:
         folder.record(name)
     options.echo(f"plots: {', '.join(report.PLOTS)} ...")
-    first = _load_signals(folder, summary["trials"][0]["trial"], options.compact)
-    last = _load_signals(folder, summary["trials"][-1]["trial"], options.compact)
+    first = _load_signals(folder, summary["trials"][0]["trial"], options.compact, reference.q_d)
+    last = _load_signals(folder, summary["trials"][-1]["trial"], options.compact, reference.q_d)
 
     def learned_by(trial):
         name = results.memory_name(trial)
@@ -401,7 +369,7 @@ def _run_floor(master, scenario, reference, reference_parameter, progress):
     return results.signals_of(record, reference)
 
 
-def _load_signals(folder, trial, compact):
+def _load_signals(folder, trial, compact, q_d):
     name = results.trial_name(trial, compact)
-    _, signals = results.parse_signals(folder.read(name, results.MAX_TRIAL_BYTES), name)
+    _, signals = results.parse_signals(folder.read(name, results.MAX_TRIAL_BYTES), name, q_d)
     return dict(signals, trial=trial)

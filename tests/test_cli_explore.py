@@ -8,6 +8,7 @@ import shutil
 
 import numpy as np
 import pytest
+from fmpy.util import read_csv
 from scenario_builds import SHORT_SOURCE
 
 from ilc_fmi import results
@@ -247,19 +248,23 @@ def test_divergence_is_two_rises_running_beyond_the_draws_spread_or_a_runaway():
     assert divergence(trials(1.0, worst=50.0)).startswith("trial 0: max |e| 50 deg is above 45 deg")
 
 
-def test_progress_counts_trials_from_one_of_n(make_short_archive, tmp_path):
+def test_progress_counts_trials_from_one_of_n_with_the_runs_time_left(make_short_archive, tmp_path):
     class Terminal(io.StringIO):
         def isatty(self):
             return True
 
     screen = Terminal()
     simulate(make_short_archive(), out=tmp_path / "out", trials=2, echo=quiet, progress=Progress(screen))
-    assert "trial 0 (1 of 2)" in screen.getvalue() and "trial 1 (2 of 2)" in screen.getvalue()
-    assert re.search(r"trial 0 \(1 of 2\) \[#* *\] +[0-9.]+%, [0-9]+ s left", screen.getvalue())  # the run's
+    drawn = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())  # without the terminal's colours and moves
+    # the percentage is of the whole run: the second of two trials starts at half way; then the run's time left
+    assert re.search(r"trial 0 \(1 of 2\) \S+ +([0-9]|[1-4][0-9]|50)% [0-9:-]+ left", drawn), drawn
+    assert re.search(r"trial 1 \(2 of 2\) \S+ +([5-9][0-9]|100)% [0-9:-]+ left", drawn), drawn
+    assert not re.search(r"trial 1 \(2 of 2\) \S+ +([0-9]|[1-4][0-9])% ", drawn), drawn
     assert duration_text(59.6) == "1 min 00 s" and duration_text(3725) == "1 h 02 min" and duration_text(4) == "4 s"
-    silent = Terminal()
+    silent, not_a_terminal = Terminal(), io.StringIO()
     simulate(make_short_archive(), out=tmp_path / "q", trials=1, echo=quiet, progress=Progress(silent, quiet=True))
-    assert silent.getvalue() == ""
+    simulate(make_short_archive(), out=tmp_path / "p", trials=1, echo=quiet, progress=Progress(not_a_terminal))
+    assert silent.getvalue() == "" and not_a_terminal.getvalue() == ""
 
 
 def test_small_numbers_are_shown_in_scientific_notation():
@@ -292,23 +297,35 @@ def test_rms_over_all_joints_is_in_the_summary(make_short_archive, tmp_path):
     assert entry["rms_all_deg"] == pytest.approx(np.sqrt(np.mean(np.square(entry["rms_error_deg"]))), rel=1e-12)
 
 
-def test_compact_results_hold_the_same_numbers_in_half_the_space(make_short_archive, tmp_path):
+def test_the_default_npz_holds_the_csvs_numbers_in_less_than_half_the_space(make_short_archive, tmp_path):
     archive = make_short_archive()
-    plain = simulate(archive, out=tmp_path / "csv", trials=2, echo=quiet)
-    compact = simulate(archive, out=tmp_path / "npz", trials=2, echo=quiet, compact=True)
-    assert compact["trials"] == plain["trials"]
+    plain = simulate(archive, out=tmp_path / "csv", trials=2, echo=quiet, compact=False)
+    default = simulate(archive, out=tmp_path / "npz", trials=2, echo=quiet)
+    assert default["trials"] == plain["trials"]
+    with np.load(tmp_path / "npz" / "reference.npz") as reference:  # plain numpy reads them
+        q_d = reference["q_d"]
     for k in (0, 1):
-        _, from_csv = results.read_signals(results.trial_file(tmp_path / "csv", k))
-        with np.load(results.trial_file(tmp_path / "npz", k, compact=True)) as arrays:  # plain numpy reads it
-            for name, values in from_csv.items():
-                np.testing.assert_allclose(arrays[name], values, rtol=1e-11, atol=1e-15)  # CSV keeps 12 digits
-    csv_bytes = sum(results.trial_file(tmp_path / "csv", k).stat().st_size for k in (0, 1))
-    npz_bytes = sum(results.trial_file(tmp_path / "npz", k, compact=True).stat().st_size for k in (0, 1))
-    assert npz_bytes < 0.7 * csv_bytes, (npz_bytes, csv_bytes)
-    with pytest.raises(ResultsError, match="resume it with --compact"):
-        simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet)
-    resumed = simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, compact=True)
+        _, from_csv = results.read_signals(results.trial_file(tmp_path / "csv", k, compact=False))
+        _, from_npz = results.read_signals(results.trial_file(tmp_path / "npz", k))
+        with np.load(results.trial_file(tmp_path / "npz", k)) as arrays:
+            assert sorted(arrays.files) == sorted(("time",) + results.MEASURED)
+            np.testing.assert_array_equal(from_npz["e"], q_d - arrays["q"])
+        for name, values in from_csv.items():
+            np.testing.assert_allclose(from_npz[name], values, rtol=1e-11, atol=1e-15)  # CSV keeps 12 digits
+    table = read_csv(str(results.trial_file(tmp_path / "csv", 1, compact=False)))  # as fmpy reads it
+    assert {"time", "q_d[2]", "q[2]", "e[2]", "tau_ilc[7]"} <= set(table.dtype.names)
+    np.testing.assert_allclose(table["e[2]"], table["q_d[2]"] - table["q[2]"], atol=1e-9)
+    csv_bytes = sum(results.trial_file(tmp_path / "csv", k, compact=False).stat().st_size for k in (0, 1))
+    npz_bytes = sum(results.trial_file(tmp_path / "npz", k).stat().st_size for k in (0, 1))
+    assert npz_bytes < 0.5 * csv_bytes, (npz_bytes, csv_bytes)
+    with pytest.raises(ResultsError, match="resume it with --csv"):
+        simulate(archive, out=tmp_path / "csv", trials=3, resume=True, echo=quiet)
+    with pytest.raises(ResultsError, match="resume it without --csv"):
+        simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, compact=False)
+    resumed = simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet)
     assert [t["trial"] for t in resumed["trials"]] == [0, 1, 2]
+    with pytest.raises(ResultsError, match="its q_d is in reference.npz"):
+        results.parse_signals(results.trial_file(tmp_path / "npz", 0).read_bytes(), "trial_000.npz")
 
 
 def test_summary_only_keeps_the_numbers_and_the_memories_and_resumes(make_short_archive, tmp_path, monkeypatch):
@@ -348,3 +365,42 @@ def test_the_readme_lists_every_scenario_key():
              "`[controller] nominal_set`", "`[controller] implementation`", "`[plant] NAME = value`",
              "`[controller] NAME = value`"]
     assert [k for k in keys if k not in table] == []
+
+
+def test_listings_wrap_a_long_cell_in_its_column_on_a_terminal_and_keep_rows_whole_elsewhere(monkeypatch):
+    import os
+
+    from ilc_fmi.console_table import table_text
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    rows = [("short", "tau[n + 1] :x:"), ("long", " ".join(["word"] * 30))]
+    piped = table_text(("name", "text"), rows, io.StringIO()).splitlines()
+    assert piped == ["name   text", "short  tau[n + 1] :x:", "long   " + " ".join(["word"] * 30)]  # text as given
+    assert table_text(None, rows, io.StringIO(), indent=2).splitlines()[0] == "  short  tau[n + 1] :x:"
+    monkeypatch.setattr("shutil.get_terminal_size", lambda *_: os.terminal_size((40, 24)))
+    shown = table_text(("name", "text"), rows, Terminal()).splitlines()
+    assert len(shown) > 3 and max(map(len, shown)) <= 40
+    assert all(line.startswith("       word") for line in shown[3:])  # continued under its own column
+    assert " ".join(" ".join(line[7:] for line in shown[2:]).split()) == rows[1][1]
+
+
+def test_a_sweeps_bar_counts_its_points_on_a_terminal_only():
+    from ilc_fmi.progress import PointsProgress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen, piped = Terminal(), io.StringIO()
+    for stream in (screen, piped):
+        with PointsProgress(3, stream) as bar:
+            bar.done(1)
+            if bar.bar is not None:
+                bar.bar.refresh()  # draw it now, not at rich's next tick
+            bar.done(2)
+    drawn = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())
+    assert re.search(r"points \S+ 1/3 [0-9:-]+ left", drawn) and "2/3" in drawn, drawn
+    assert piped.getvalue() == ""
