@@ -97,7 +97,8 @@ def test_a_point_from_a_remote_worker_keeps_the_users_files_in_its_folder(archiv
     assert (out / "point_0000" / "notes" / "paper.tex").read_text() == "the user's paper"
     assert (out / "point_0000" / "mine.csv").read_text() == "the user's table"
     assert [t["trial"] for t in results.read_summary(out / "point_0000")["trials"]] == [0]
-    assert results.memory_path(out / "point_0000", 1).is_file() and not (out / ".point_0000.part").exists()
+    assert results.trial_file(out / "point_0000", 0).is_file() and results.memory_path(out / "point_0000", 1).is_file()
+    assert not (out / ".point_0000.part").exists()
 
     other = tmp_path / "other"  # a summary.json of the user's there is kept, and the point fails
     (other / "point_0000").mkdir(parents=True)
