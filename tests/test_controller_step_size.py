@@ -13,9 +13,9 @@ import tempfile
 
 import numpy as np
 import pytest
-from fmpy.util import read_csv
 from scenario_builds import SHORT_SOURCE
 
+from ilc_fmi import results
 from ilc_fmi.controller import resample
 from ilc_fmi.master import Master
 from ilc_fmi.reference_file import read_reference
@@ -82,10 +82,10 @@ def test_scenario_step_size_runs_end_to_end(make_short_archive, controller_refer
     archive = make_short_archive(SHORT_SOURCE.replace("seed = 5", "seed = 5\nstep_size = 0.002"), name="coarse")
     summary = simulate(archive, out=tmp_path, trials=2, echo=lambda line: None, progress=Quiet())
     assert (summary["samples"], summary["step_size_s"]) == (151, 0.002)  # 0.3 s at 2 ms
-    trial = read_csv(tmp_path / "trial_001.csv")
-    np.testing.assert_allclose(np.diff(trial["time"]), 0.002, rtol=1e-9)
+    time, trial = results.read_signals(tmp_path / "trial_001.npz")
+    np.testing.assert_allclose(np.diff(time), 0.002, rtol=1e-9)
     ref = read_reference(controller_reference)
-    np.testing.assert_allclose(trial["q_d[3]"][::2], ref.q_d[::4, 2][: len(trial) // 2 + 1], atol=1e-11)
+    np.testing.assert_allclose(trial["q_d"][::2, 2], ref.q_d[::4, 2][: len(time) // 2 + 1], atol=1e-11)
     assert np.load(tmp_path / "tau_ilc_002.npy").shape == (151, 7)
     rms = [np.mean(np.square(t["rms_error_deg"])) for t in summary["trials"]]
     assert rms[1] < 0.5 * rms[0]
