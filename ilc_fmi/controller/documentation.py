@@ -97,12 +97,13 @@ for k in 0:3 loop
 end for;"""
 
 
-def modelica_model(model_identifier):
-    """The Modelica sketch for the controller FMU with this model identifier."""
-    return _MODELICA.format(block=f"{model_identifier}_fmu")
-
-
-MODELICA = modelica_model("ilc_controller")
+def modelica_recipe(model_identifier):
+    """How to run trials in a Modelica tool, the same for both controller FMUs but for the model identifier."""
+    return f"""<h4>A Modelica tool &mdash; {UNTESTED}</h4>
+<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
+them in a small model and simulate it once per trial with the trial index as a parameter. The names of
+the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
+{pre(_MODELICA.format(block=f"{model_identifier}_fmu"))}"""
 
 
 def pre(text):
@@ -290,11 +291,7 @@ error of each trial: <code>python run_trials.py ilc_controller.fmu iiwa14.fmu 4 
 can differ between releases: check them in the block dialog. pythonfmu FMUs are reported to fail to
 load when Python is not on <code>PATH</code> (pythonfmu issue #110).</p>
 {pre(SIMULINK)}
-<h4>A Modelica tool &mdash; {untested}</h4>
-<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
-them in a small model and simulate it once per trial with the trial index as a parameter. The names of
-the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
-{pre(MODELICA)}
+{modelica_recipe("ilc_controller")}
 
 {LAW_SECTION}
 

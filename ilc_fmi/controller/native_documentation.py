@@ -13,7 +13,7 @@ from .documentation import (
     UNTESTED,
     contents,
     heading,
-    modelica_model,
+    modelica_recipe,
     pre,
     reference_and_sampling,
     reference_start,
@@ -71,11 +71,7 @@ trial: <code>python run_trials.py {FMU_NAME} iiwa14.fmu 4 0.001</code>.</p>
 <p>With the FMU Import block; each <code>sim</code> is one trial. Block parameter names and port numbers
 can differ between releases: check them in the block dialog.</p>
 {pre(simulink_script(FMU_NAME, python_host=False))}
-<h4>A Modelica tool &mdash; {untested}</h4>
-<p>Import both FMUs (Dymola: File &gt; Import &gt; FMU; OpenModelica: <code>importFMU</code>), connect
-them in a small model and simulate it once per trial with the trial index as a parameter. The names of
-the imported blocks and whether their string parameters can be set this way depend on the tool.</p>
-{pre(modelica_model(MODEL_IDENTIFIER))}
+{modelica_recipe(MODEL_IDENTIFIER)}
 
 {LAW_SECTION}
 
