@@ -17,14 +17,22 @@ except ImportError:  # Python 3.10: the same parser, from PyPI
 MAX_DEPTH = 16
 
 
-def read_toml(path, max_bytes, error):
-    """The TOML file `path` as a dict; raise `error` (an exception class) with one line on any problem."""
+def read_text(path, max_bytes, error):
+    """The UTF-8 text of the regular file `path` (at most `max_bytes`); `error` (an exception class) with one
+    line naming the file when it cannot be read or is not UTF-8."""
     try:
-        spec = tomllib.loads(read_regular_file(path, max_bytes).decode("utf-8"))
+        return read_regular_file(path, max_bytes).decode("utf-8")
     except OSError as err:
         raise error(f"{path}: cannot read: {err.strerror}") from None
     except UnicodeDecodeError as err:
         raise error(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
+
+
+def read_toml(path, max_bytes, error):
+    """The TOML file `path` as a dict; raise `error` (an exception class) with one line on any problem."""
+    text = read_text(path, max_bytes, error)
+    try:
+        spec = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise error(f"{path}: not valid TOML: {err}") from None
     except RecursionError:

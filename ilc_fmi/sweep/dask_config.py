@@ -15,7 +15,7 @@ MAX_BYTES, YAML without tags (`yaml.safe_load`), a mapping at most MAX_DEPTH dee
 written out (no alias of a mapping).
 """
 
-from ..files import read_regular_file
+from ..toml_file import read_text
 from .spec import SweepError
 
 MAX_BYTES = 1 << 20
@@ -26,12 +26,9 @@ def read_settings(path):
     """The settings of the Dask config file `path` as {"dotted.key": value}; SweepError names the file."""
     import yaml
 
+    text = read_text(path, MAX_BYTES, SweepError)
     try:
-        loaded = yaml.safe_load(read_regular_file(path, MAX_BYTES).decode("utf-8"))
-    except OSError as err:
-        raise SweepError(f"{path}: cannot read: {err.strerror}") from None
-    except UnicodeDecodeError as err:
-        raise SweepError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
+        loaded = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise SweepError(f"{path}: not valid YAML: {' '.join(str(err).split())}") from None
     except RecursionError:
