@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import read_regular_file, write_atomically
+from .files import read_regular_file
 from .owned_folder import MANIFEST as MANIFEST
 from .owned_folder import OwnedFolder, ResultsError
 from .report import PLOTS
@@ -102,10 +102,6 @@ def _write_npz(f, arrays):
             member.compress_type = zipfile.ZIP_DEFLATED
             with archive.open(member, "w", force_zip64=True) as out:
                 np.lib.format.write_array(out, values, allow_pickle=False)
-
-
-def write_signals(path, time, signals):
-    write_atomically(path, signals_writer(path, time, signals))
 
 
 def parse_signals(data, name, q_d=None):
@@ -199,13 +195,9 @@ def read_summary(out):
     return summary
 
 
-def summary_writer(summary):
-    text = json.dumps(summary, indent=1) + "\n"
-    return lambda f: f.write(text.encode())
-
-
 def write_summary(folder, summary):
-    folder.write("summary.json", summary_writer(summary))
+    text = json.dumps(summary, indent=1) + "\n"
+    folder.write("summary.json", lambda f: f.write(text.encode()))
 
 
 def completed_trials(folder, summary):

@@ -296,7 +296,9 @@ def test_a_non_finite_memory_is_refused_before_it_is_written(tmp_path):
 
 def test_results_and_memories_get_the_same_permissions(tmp_path):
     write_memory(tmp_path / "m.npy", np.zeros((3, 7)))
-    results.write_signals(tmp_path / "t.csv", np.arange(2.0), {s: np.zeros((2, 7)) for s in results.SIGNALS})
+    with files.Folder(tmp_path) as folder:  # as a run writes its trials
+        folder.write("t.csv", results.signals_writer("t.csv", np.arange(2.0),
+                                                     {s: np.zeros((2, 7)) for s in results.SIGNALS}))
     umask = os.umask(0)
     os.umask(umask)
     modes = {stat.S_IMODE(os.stat(tmp_path / name).st_mode) for name in ("m.npy", "t.csv")}
