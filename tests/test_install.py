@@ -2,6 +2,8 @@
 empty folder, builds into the user's cache and writes nothing into site-packages."""
 
 import os
+import re
+import shutil
 import subprocess
 import sys
 import time
@@ -12,6 +14,8 @@ import pytest
 
 from ilc_fmi import toolchain
 from ilc_fmi.locations import CHECKOUT
+from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.toml_file import read_toml
 
 
 def run(command, **kwargs):
@@ -100,11 +104,27 @@ def test_an_installed_package_builds_into_the_users_cache_folder(tmp_path, monke
     assert locations.default_build_dir() == tmp_path / "mine"
 
 
-OTHER_PYTHONS = os.environ.get("ILC_FMI_TEST_PYTHONS", "").split()
+def oldest_python():
+    """An interpreter of the oldest Python that requires-python admits, where a missing conditional dependency
+    shows first: on PATH, else among pyenv's versions; None where the machine has none that runs."""
+    if CHECKOUT is None:
+        return None
+    requires = read_toml(CHECKOUT / "pyproject.toml", 1 << 20, ScenarioError)["project"]["requires-python"]
+    name = "python" + re.fullmatch(r">=\s*(3\.\d+)", requires).group(1)
+    root = Path(os.environ.get("PYENV_ROOT") or Path.home() / ".pyenv")
+    for candidate in [shutil.which(name), *sorted(root.glob(f"versions/{name[6:]}.*/bin/{name}"))]:
+        if candidate and subprocess.run([str(candidate), "-c", ""], capture_output=True).returncode == 0:
+            return str(candidate)
+    return None
+
+
+# the oldest supported Python by default (about 2.5 minutes); ILC_FMI_TEST_PYTHONS names others to try as well
+OTHER_PYTHONS = os.environ.get("ILC_FMI_TEST_PYTHONS", "").split() or [p for p in [oldest_python()] if p]
 
 
 @pytest.mark.skipif(CHECKOUT is None, reason="builds the wheel from a source checkout")
-@pytest.mark.skipif(not OTHER_PYTHONS, reason="set ILC_FMI_TEST_PYTHONS to the interpreters to try (minutes each)")
+@pytest.mark.skipif(not OTHER_PYTHONS, reason="no interpreter of the oldest supported Python here (PATH or pyenv); "
+                    "set ILC_FMI_TEST_PYTHONS to the interpreters to try")
 @pytest.mark.parametrize("python", OTHER_PYTHONS or ["none"])
 def test_the_wheel_installs_with_its_dependencies_and_runs_ellipse_under_another_python(python, tmp_path):
     """What a user of that Python does: a fresh venv, pip install the wheel (dependencies from the index,
