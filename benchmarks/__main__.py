@@ -75,7 +75,7 @@ def main(argv=None):
     if "learning" in groups:
         learning.run(result["scenarios"], result["native"], trials=10 if args.quick else 100)
     if "sweep" in groups:
-        sweep.run(archive)
+        sweep.run(archive, rounds=2 if args.quick else 3)
     if "norm_optimal" in groups:
         norm_optimal.run(result["scenarios"], result["native"], trials=10 if args.quick else 30,
                          repeats=1 if args.quick else 3)

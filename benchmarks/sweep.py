@@ -6,7 +6,10 @@ that both pay the same start (imports, the build check, loading the archive, pla
 From each point's record in sweep.json come the task's wall and CPU seconds, those of its trials
 (Master.run_trial, the floor trial included), the worker's process id and its peak resident size.
 
-- speed-up: the serial command's wall time over the 2-worker command's;
+- speed-up: the serial command's wall time over the 2-worker command's, each the best of `rounds` runs
+  taken in turn (serial, 2 workers, serial, ...) after both cores were kept busy for a few seconds: this
+  machine's cores run at up to half speed for the first second or two of load, and a shared host's
+  neighbours change a run's time by tens of per cent; the best run is the one least disturbed;
 - overhead per point: a task's time outside its trials (loading, the results folder, the statistics,
   shipping), wall and CPU, on average and for the first point of a process apart (which loads the
   archive and instantiates the FMUs that the later points reuse); on a loaded machine the wall time
@@ -61,6 +64,14 @@ def _sweep(path, out, workers):
     records = json.loads((Path(out) / "sweep.json").read_text())["points"]
     assert len(records) == POINTS and all(r["status"] == "done" for r in records), records
     return wall, records, (load, os.getloadavg()[0])
+
+
+def _warm_cores(seconds=3.0):
+    """Keep every core busy for `seconds`: a core that was idle runs slower for its first second of load."""
+    code = f"import time\nend = time.perf_counter() + {seconds}\nwhile time.perf_counter() < end: pass"
+    spinners = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(os.cpu_count() or 1)]
+    for spinner in spinners:
+        spinner.wait()
 
 
 def _cluster_start_stop(workers):
@@ -127,13 +138,18 @@ def _outside(records):
             for name, rs in (("all", records), ("first", first), ("later", later))}
 
 
-def run(archive, echo=print):
+def run(archive, rounds=3, echo=print):
     echo(f"## 6. Sweep: {POINTS} points x {TRIALS} trials of the ellipse, serial vs 2 workers\n")
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-bench-") as tmp:
         path = Path(tmp) / "bench.toml"
         path.write_text(SWEEP.format(archive=Path(archive).resolve()))
-        serial_wall, serial, serial_load = _sweep(path, Path(tmp) / "serial", 0)
-        parallel_wall, parallel, parallel_load = _sweep(path, Path(tmp) / "parallel", 2)
+        _warm_cores()
+        runs = {0: [], 2: []}
+        for i in range(rounds):
+            for workers in runs:
+                runs[workers].append(_sweep(path, Path(tmp) / f"workers_{workers}_{i}", workers))
+        (serial_wall, serial, serial_load), (parallel_wall, parallel, parallel_load) = \
+            (min(runs[workers], key=lambda r: r[0]) for workers in runs)
         local_bytes, remote_bytes, unpacking, pooled, files = _remote_point(archive, serial[0]["overrides"],
                                                                     Path(tmp) / "unpacked")
         write = _driver_write(parallel, Path(tmp) / "state")
@@ -151,10 +167,15 @@ def run(archive, echo=print):
     def cpu(records):
         return sum(r["cpu_seconds"] for r in records) / POINTS
 
-    echo(f"serial (--workers 0):  {serial_wall:6.1f} s   (load average {serial_load[0]:.2f} -> {serial_load[1]:.2f})")
-    echo(f"2 workers:             {parallel_wall:6.1f} s   (load average {parallel_load[0]:.2f} -> "
-         f"{parallel_load[1]:.2f})")
-    echo(f"speed-up:              {speedup:6.2f}")
+    def walls(workers):
+        return ", ".join(f"{r[0]:.1f}" for r in runs[workers])
+
+    echo(f"serial (--workers 0):  {serial_wall:6.1f} s   best of {rounds} ({walls(0)} s; load average "
+         f"{serial_load[0]:.2f} -> {serial_load[1]:.2f})")
+    echo(f"2 workers:             {parallel_wall:6.1f} s   best of {rounds} ({walls(2)} s; load average "
+         f"{parallel_load[0]:.2f} -> {parallel_load[1]:.2f})")
+    echo(f"speed-up:              {speedup:6.2f}   (round by round: "
+         f"{', '.join(f'{s[0] / p[0]:.2f}' for s, p in zip(runs[0], runs[2]))})")
     for name, records in (("serial", serial), ("2 workers", parallel)):
         o = _outside(records)
         echo(f"overhead per point, {name}: {o['all'][0]:.3f} s wall, {o['all'][1]:.3f} s CPU outside the trials "

@@ -147,7 +147,7 @@ def _simulate(args):
 
 
 def _sweep(args):
-    from .sweep import load_sweep, plan, run_sweep
+    from .sweep import engine_for, load_sweep, plan, run_sweep
 
     if args.workers is not None and args.workers < 0:
         raise UserError(f"--workers {args.workers}: needs 0 (in this process) or more")
@@ -161,10 +161,12 @@ def _sweep(args):
     from .catalog import find_sweep
 
     sweep = load_sweep(find_sweep(args.sweep))
-    archive = _archive(sweep.scenario_argument(), args.build_dir, echo=LOG.info)
-    points = plan(sweep, archive)
-    records = run_sweep(sweep, points, archive, out=args.out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, keep_signals=args.keep_signals, dask_config=dask_config)
+    # the cluster starts in the background while the build is checked and the points are planned
+    with engine_for(args.workers, args.scheduler, dask_config) as engine:
+        archive = _archive(sweep.scenario_argument(), args.build_dir, echo=LOG.info)
+        points = plan(sweep, archive)
+        records = run_sweep(sweep, points, archive, out=args.out, resume=args.resume, keep_signals=args.keep_signals,
+                            engine=engine)
     if any(r["status"] == "failed" for r in records):
         return 1
     return DIVERGED if args.fail_on_divergence and any(r["status"] == "diverged" for r in records) else 0

@@ -22,7 +22,6 @@ while it removes the differentiation noise that the IK's 1e-10 m tolerance would
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, filtfilt
 
 from .arm import DEFAULT_ARM, load_arm
 from .arm.kinematics import kinematics_functions
@@ -114,6 +113,8 @@ def solve_ik(arm, path, rotation_target, q_start, q_preferred, *, null_gain=0.1,
 
 def lowpass_derivative(signal, dt, cutoff, order):
     """Zero-phase low-pass filtered time derivative of each column of `signal`."""
+    from scipy.signal import butter, filtfilt  # here: importing scipy.signal takes over a second
+
     b, a = butter(order, cutoff, fs=1.0 / dt)
     return filtfilt(b, a, np.gradient(signal, dt, axis=0), axis=0)
 

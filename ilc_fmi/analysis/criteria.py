@@ -21,7 +21,6 @@ floor trial's RMS (trial 0 with the plant's own inverse dynamics as feedforward)
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import theilslopes
 
 LATE_FROM = 20  # trials before this one are still learning the repetitive error
 WINDOW = 10  # trials per disjoint mean
@@ -64,6 +63,8 @@ def drift(values, start=LATE_FROM, confidence=CONFIDENCE):
     tail = np.asarray(values[start:], dtype=float)
     if len(tail) < 3:
         raise ValueError(f"a drift from trial {start} needs at least 3 trials there, got {len(tail)}")
+    from scipy.stats import theilslopes  # here: importing scipy.stats takes a second
+
     slope, _, low, high = theilslopes(tail, np.arange(start, start + len(tail)), alpha=confidence)
     return Drift(float(slope), float(low), float(high), float(slope * (len(tail) - 1) / np.median(tail)))
 

@@ -41,7 +41,6 @@ Only numpy and scipy here, so that the module can be bundled into the FMU as it 
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, filtfilt
 
 Q_FILTER_ORDER = 2
 
@@ -79,6 +78,8 @@ def q_filter(signal, cutoff, dt):
     samples as they are, noise included, and a trial's first sample is the one the settled start
     holds the arm with.
     """
+    from scipy.signal import butter, filtfilt  # here: importing scipy.signal takes over a second
+
     b, a = butter(Q_FILTER_ORDER, cutoff, fs=1.0 / dt)
     return filtfilt(b, a, signal, axis=0, padtype="even")
 

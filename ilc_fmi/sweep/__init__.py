@@ -5,7 +5,8 @@ driver: the sweep's folder, resume, progress; table: points.csv; plots: the figu
 """
 
 from .driver import run_sweep
+from .execute import engine_for
 from .plan import plan
 from .spec import SweepError, load_sweep
 
-__all__ = ["SweepError", "load_sweep", "plan", "run_sweep"]
+__all__ = ["SweepError", "engine_for", "load_sweep", "plan", "run_sweep"]

@@ -30,7 +30,7 @@ from ..eta import duration_text, time_left
 from ..owned_folder import OwnedFolder
 from ..progress import PointsProgress
 from ..state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
-from .execute import OnDask, Serial, run_point, unpack_point
+from .execute import engine_for, run_point, unpack_point
 from .plots import PLOTS
 from .table import table_writer
 
@@ -55,7 +55,7 @@ def default_folder(sweep):
 
 
 def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, resume=False, echo=print,
-              task=run_point, plot=True, keep_signals=False, dask_config=None):
+              task=run_point, plot=True, keep_signals=False, dask_config=None, engine=None):
     """Run `points` (from `plan`) of `sweep` on `archive`; return the points' records in plan order.
 
     A point's folder holds its summary and learning memories, and with `keep_signals` its trials'
@@ -64,21 +64,25 @@ def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, re
     `workers` 0 runs the points one after the other in this process, without Dask; otherwise a
     LocalCluster of `workers` processes (default: one per core), or the cluster at `scheduler`;
     `dask_config` ({"dotted.key": value}, see `dask_config`) applies to Dask while the sweep runs.
+    `engine`: instead, where the points run (`execute.engine_for`), already entered by the caller, who
+    may have started it before planning the points; it decides whether the points ship their files back.
     """
     out = Path(out) if out is not None else default_folder(sweep)
     with OwnedFolder(out, OUTPUTS, subfolders=POINT_FOLDERS) as owned:
         owned.start(keep_previous=resume, sweep=str(sweep.path), archive=Path(archive).name)
-        return _run(sweep, points, Path(archive), owned, workers, scheduler, resume, echo, task, plot, keep_signals,
-                    dask_config)
+        if engine is None:
+            with engine_for(workers, scheduler, dask_config) as engine:
+                return _run(sweep, points, Path(archive), owned, engine, resume, echo, task, plot, keep_signals)
+        return _run(sweep, points, Path(archive), owned, engine, resume, echo, task, plot, keep_signals)
 
 
-def _run(sweep, points, archive, owned, workers, scheduler, resume, echo, task, plot, keep_signals, dask_config):
+def _run(sweep, points, archive, owned, engine, resume, echo, task, plot, keep_signals):
     out = owned.path
     previous = _read_state(owned) if resume else {}
     records, jobs = [], []
     data = archive.read_bytes()
     shipped = (archive.name, hashlib.sha256(data).hexdigest(), data)
-    ship_back = bool(scheduler)
+    ship_back = engine.remote
     for point in points:
         record = {"point": point.folder, "index": point.index, "values": point.values, "digest": point.digest,
                   "overrides": point.overrides, "cell": list(point.cell), "status": "pending", "message": "",
@@ -105,9 +109,8 @@ def _run(sweep, points, archive, owned, workers, scheduler, resume, echo, task, 
     echo(f"sweep {sweep.path.name}: {len(points)} points on {archive.name}"
          + (f", {skipped} finished before" if skipped else "") + f"; results: {out}")
     by_folder = {record["point"]: record for record in records}
-    engine = Serial() if workers == 0 else OnDask(workers, scheduler, dask_config)
     written = []
-    with engine, PointsProgress(len(jobs)) as bar, ThreadPoolExecutor(WRITERS) as writers:
+    with PointsProgress(len(jobs)) as bar, ThreadPoolExecutor(WRITERS) as writers:
         finish = _Finisher(owned, state, sweep, by_folder, len(jobs), echo, bar)
         if jobs and engine.dashboard:
             echo(f"dashboard: {engine.dashboard}")

@@ -25,11 +25,12 @@ import os
 import resource
 import shutil
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 from .spec import SweepError
-from .worker import kept, release_all
+from .worker import kept, release_all, warm_up
 
 LOOPBACK = "127.0.0.1"  # where the local cluster listens
 
@@ -109,10 +110,19 @@ def unpack_point(files, out, within=None):
             folder.write(name, lambda f, data=files[name]: f.write(data))
 
 
+def engine_for(workers=None, scheduler=None, dask_config=None):
+    """Where the points run: in this process for `workers` 0, else on Dask (see OnDask). A context manager.
+    With `workers` 0 and a `scheduler` the points still ship their files back, as from a remote worker."""
+    return Serial(remote=bool(scheduler)) if workers == 0 else OnDask(workers, scheduler, dask_config)
+
+
 class Serial:
     """Points one after the other in this process: `--workers 0`, and the reference the tests compare with."""
 
     dashboard = None
+
+    def __init__(self, remote=False):
+        self.remote = remote  # whether the points ship their files back instead of writing their folders
 
     def __enter__(self):
         return self
@@ -139,52 +149,83 @@ class OnDask:
 
     def __init__(self, workers=None, scheduler=None, dask_config=None):
         self.workers, self.scheduler = workers, scheduler
+        self.remote = bool(scheduler)  # a scheduler's workers may be other machines: the points ship their files
         self.settings = dask_config or {}
-        self.client = self.cluster = self._config = None
+        self._client = self._cluster = self._config = self._failure = None
+        self._starting = None  # the thread that starts the cluster, until it is joined
         self.submitted = False  # whether any point went to the workers (which then keep its archive)
 
     def __enter__(self):
-        import logging
-
+        """Start the cluster in the background (its processes start while the caller checks the build and
+        plans the points); the first use of `client` waits for it and raises what the start raised."""
         try:
             import dask
-            from distributed import Client, LocalCluster
-            from distributed.security import Security
+            import distributed  # noqa: F401
         except ImportError:
             raise SweepError("dask.distributed is not installed: pip install 'ilc-fmi[sweep]', or run the points "
                              "in this process with --workers 0") from None
         self._config = dask.config.set(self.settings)
         self._config.__enter__()
-        try:
-            if self.scheduler:
-                self.client = Client(self.scheduler, timeout="20s", security=Security())
-            else:
-                self.cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
-                                            processes=True, host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
-                                            security=Security.temporary(), silence_logs=logging.ERROR)
-                self.client = Client(self.cluster)
-        except (OSError, TimeoutError, ValueError, TypeError) as err:
-            self.__exit__()
-            where = self.scheduler or "the local Dask cluster"
-            raise SweepError(f"{where}: cannot start or reach the Dask scheduler ({' '.join(str(err).split())})") \
-                from None
-        except BaseException:
-            self.__exit__()
-            raise
+        self._starting = threading.Thread(target=self._start, name="ilc-fmi-cluster-start", daemon=True)
+        self._starting.start()
         return self
 
+    def _start(self):
+        import logging
+
+        from distributed import Client, LocalCluster
+        from distributed.security import Security
+
+        try:
+            if self.scheduler:
+                self._client = Client(self.scheduler, timeout="20s", security=Security())
+            else:
+                self._cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
+                                             processes=True, host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
+                                             security=Security.temporary(), silence_logs=logging.ERROR)
+                self._client = Client(self._cluster)
+                self._client.run(warm_up)  # a scheduler's workers may run other sweeps: only ours are warmed
+        except (OSError, TimeoutError, ValueError, TypeError) as err:
+            where = self.scheduler or "the local Dask cluster"
+            self._failure = SweepError(f"{where}: cannot start or reach the Dask scheduler "
+                                       f"({' '.join(str(err).split())})")
+        except BaseException as err:  # noqa: BLE001  (raised in the caller's thread, where it belongs)
+            self._failure = err
+
+    def _ready(self):
+        if self._starting is not None:
+            self._starting.join()
+            self._starting = None
+        if self._failure is not None:
+            raise self._failure
+
+    @property
+    def client(self):
+        self._ready()
+        return self._client
+
+    @property
+    def cluster(self):
+        self._ready()
+        return self._cluster
+
     def __exit__(self, *exc):
-        if self.client is not None:
+        if self._starting is not None:
+            self._starting.join()
+            self._starting = None
+        if self._client is not None:
             # What the workers kept (FMUs, unpacked archives) goes with the sweep: a scheduler's workers outlive
             # it, and the local cluster's are stopped without their exit handlers.
             try:
                 if self.submitted:
-                    self.client.run(release_all, on_error="ignore")
+                    self._client.run(release_all, on_error="ignore")
             except Exception:  # noqa: BLE001  (a lost cluster keeps nothing of ours that we could reach)
                 pass
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
         if self._config is not None:
             self._config.__exit__(None, None, None)
             self._config = None
@@ -192,17 +233,18 @@ class OnDask:
 
     @property
     def dashboard(self):
+        client = self.client
         try:
-            services = self.client.scheduler_info().get("services", {})
+            services = client.scheduler_info().get("services", {})
         except Exception:  # noqa: BLE001  (no dashboard to show is no error)
             return None
         if "dashboard" not in services:
             return None
         import importlib.util
 
-        if self.cluster is not None and importlib.util.find_spec("bokeh") is None:
-            return f"{self.client.dashboard_link} (a page that asks for bokeh>=3.1: pip install bokeh)"
-        return self.client.dashboard_link
+        if self._cluster is not None and importlib.util.find_spec("bokeh") is None:
+            return f"{client.dashboard_link} (a page that asks for bokeh>=3.1: pip install bokeh)"
+        return client.dashboard_link
 
     def run(self, task, jobs, archive=None):
         from distributed import as_completed

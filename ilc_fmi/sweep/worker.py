@@ -149,6 +149,14 @@ def kept(name, digest, data):
     return entry
 
 
+def warm_up():
+    """Import what a point's run needs (its run, and scipy.signal for the shipped scenarios' Q-filter), so
+    that a new worker does it while the driver still checks the build and plans, not in its first point."""
+    import scipy.signal  # noqa: F401
+
+    from .. import simulate  # noqa: F401
+
+
 def release_all():
     """Free every kept FMU and remove every kept folder, of every thread (at exit, and when a sweep ends)."""
     with _LOCK:
