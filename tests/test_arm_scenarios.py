@@ -19,7 +19,8 @@ QUIET = {"echo": lambda line: None, "plots": False, "compact": True}
 
 @pytest.fixture(scope="module", params=ARMS)
 def archives(request, build_dir, tmp_path_factory):
-    """{"python": .ssp, "native": .ssp} of the arm's shipped ellipse scenario (scenarios/ARM_ellipse.toml)."""
+    """The arm, {"python": .ssp, "native": .ssp} of its shipped ellipse scenario (scenarios/ARM_ellipse.toml),
+    and the source, FMUs and reference these were packed from."""
     name = request.param
     folder = tmp_path_factory.mktemp(f"{name}_scenario")
     source = folder / f"{name}_ellipse.toml"
@@ -33,11 +34,11 @@ def archives(request, build_dir, tmp_path_factory):
     for implementation, path in (("python", source), ("native", native_twin(source, folder / "native"))):
         packed[implementation] = build_scenario(path, build_dir, fmus["plant"], fmus["controller"],
                                                 fmus["controller_native"], reference, quiet)
-    return arm, packed
+    return arm, packed, (source, fmus, reference)
 
 
 def test_the_arm_scenario_learns_with_both_controllers_which_agree(archives, tmp_path):
-    arm, packed = archives
+    arm, packed, _ = archives
     summaries = {implementation: simulate(archive, out=tmp_path / implementation, **QUIET)
                  for implementation, archive in packed.items()}
     rms = {implementation: [t["rms_all_deg"] for t in summary["trials"]] for implementation, summary in
@@ -67,3 +68,24 @@ def test_the_shipped_arm_scenario_is_what_scenario_new_writes(name, tmp_path):
     written = tmp_path / f"{name}_ellipse.toml"
     assert cli.main(["scenario", "new", "--arm", name, "--out", str(written)]) == 0
     assert written.read_text() == (SCENARIO_DIR / written.name).read_text()
+
+
+def test_the_controller_fmus_own_gains_track_the_arm_as_its_scenario_does(archives, build_dir, tmp_path):
+    """A scenario that leaves Kp and Kd to the controller FMUs' start values (as a host that sets none does)
+    tracks about as the arm's scenario: those start values are the gains `scenario new` gives the arm on the
+    FMUs' own reference, whose postures differ from the scenario's lap (the coupling scale with them)."""
+    arm, packed, (source, fmus, reference) = archives
+    lines = source.read_text().splitlines(keepends=True)
+    gainless = tmp_path / f"{arm.name}_own_gains.toml"
+    gainless.write_text("".join(line for line in lines if not line.startswith(("Kp =", "Kd ="))))
+    assert len(gainless.read_text()) < len(source.read_text())
+    for implementation, path in (("python", gainless), ("native", native_twin(gainless, tmp_path / "native"))):
+        own = build_scenario(path, build_dir, fmus["plant"], fmus["controller"], fmus["controller_native"], reference,
+                             QUIET["echo"])
+        first = {}
+        for name, archive in (("own", own), ("scenario", packed[implementation])):
+            first[name] = max(simulate(archive, out=tmp_path / f"{implementation}_{name}", trials=1,
+                                   **QUIET)["trials"][0]["max_abs_error_deg"])
+        print(f"{arm.name}, {implementation}: max |e| of trial 0 with the FMU's own gains {first['own']:.3f} deg, "
+              f"with the scenario's {first['scenario']:.3f} deg")
+        assert max(first.values()) / min(first.values()) < 2.0, first

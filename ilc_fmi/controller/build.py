@@ -34,7 +34,7 @@ from ..arm.jacobians import rnea_jacobians
 from ..reference_file import read_reference
 from ..zip_archive import write_zip
 from . import documentation, law, linear_model, memory, norm_optimal, resample, user_law
-from .variables import BASE_UNITS, input_starts, model_variables, nominal_set
+from .variables import BASE_UNITS, model_variables, nominal_set, start_values
 
 FMU_NAME = "ilc_controller.fmu"
 HERE = Path(__file__).parent
@@ -104,7 +104,7 @@ def _variables(arm, reference):
     """The variable table (`variables.model_variables`) as the slave reads it from model.json, in the order
     of the value references."""
     fields = ("name", "type", "causality", "variability", "initial", "start", "unit", "min", "description")
-    return [{f: getattr(v, f) for f in fields} for v in model_variables(arm, input_starts(reference))]
+    return [{f: getattr(v, f) for f in fields} for v in model_variables(arm, start_values(arm, reference))]
 
 
 def _model_json(arm, reference, key, variables):

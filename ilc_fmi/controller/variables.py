@@ -8,8 +8,6 @@ same in both, so that a host can swap one FMU for the other; a test compares the
 
 from functools import cache
 
-import numpy as np
-
 from ..arm.parameters import layout, parameter_vector
 from ..plant.variables import Variable
 from . import law, norm_optimal
@@ -67,13 +65,17 @@ def nominal_set(arm) -> str:
     return arm.default_set
 
 
-def default_gains(arm):
+def default_gains(arm, reference):
     """(Kp, Kd) start values: the paper's gains for the iiwa (law.DEFAULT_KP, DEFAULT_KD); for another arm
-    Kp = tau_max / 0.8 rad (the rated torque at an error of 0.8 rad) and Kd = Kp / 10 s, the iiwa's ratio."""
+    those `ilc-fmi scenario new` gives it on the FMU's reference (`task.gains.lap_gains`: critically damped
+    joints whose bandwidth leaves a 60 deg phase margin at the reference's step with `ellipse`'s delay)."""
     if arm.name == "iiwa14":
-        return list(law.DEFAULT_KP), list(law.DEFAULT_KD)
-    kp = np.asarray(arm.tau_max) / 0.8
-    return kp.tolist(), (kp / 10.0).tolist()
+        return tuple(law.DEFAULT_KP), tuple(law.DEFAULT_KD)
+    from ..task.arm_view import arm_view
+    from ..task.gains import lap_gains
+
+    Kp, Kd = lap_gains(arm_view(arm), reference)[:2]
+    return tuple(map(float, Kp)), tuple(map(float, Kd))
 
 
 def _parameter(name, vr, type_name, description, start, unit=None, minimum=None):
@@ -81,27 +83,29 @@ def _parameter(name, vr, type_name, description, start, unit=None, minimum=None)
                     description=description, start=start, unit=unit, min=minimum)
 
 
-def input_starts(reference) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """The start values of the inputs q and qd: the reference's first sample q_d(0), qd_d(0). A host that sets
-    no input during initialization then gets the first output for an arm on the reference (tau_fb = 0), not
-    for one at q = 0."""
-    return tuple(map(float, reference.q_d[0])), tuple(map(float, reference.qd_d[0]))
+def start_values(arm, reference) -> tuple[tuple[float, ...], ...]:
+    """The start values that follow from the FMU's reference: of the inputs q and qd, its first sample q_d(0),
+    qd_d(0) (a host that sets no input during initialization then gets the first output for an arm on the
+    reference, tau_fb = 0, not for one at q = 0); of Kp and Kd, `default_gains`."""
+    return (tuple(map(float, reference.q_d[0])), tuple(map(float, reference.qd_d[0])),
+            *default_gains(arm, reference))
 
 
 @cache
-def model_variables(arm, inputs_start=None) -> tuple[Variable, ...]:
+def model_variables(arm, starts=None) -> tuple[Variable, ...]:
     """All variables for `arm`, in the order of their value references (0, 1, 2, ... without gaps: the order
-    in which the Python-backed FMU registers them). inputs_start: (q, qd) start values, from input_starts;
+    in which the Python-backed FMU registers them). starts: (q, qd, Kp, Kd) start values, from start_values;
     None where only names and value references matter."""
     n = arm.n
-    starts = dict(zip(("q", "qd"), inputs_start or ()))
+    starts = dict(zip(("q", "qd", "Kp", "Kd"), starts or ()))
     variables = []
     for k, (stem, unit, causality, text) in enumerate(SIGNALS):
         variables += _vector(n, stem, n * k, unit, text, causality, start=list(starts.get(stem, [0.0] * n)))
     vr = n * len(SIGNALS)
-    kp, kd = default_gains(arm)
-    variables += _vector(n, "Kp", vr, "N.m/rad", "Proportional gain", start=kp, minimum=0.0)
-    variables += _vector(n, "Kd", vr + n, "N.m.s/rad", "Derivative gain", start=kd, minimum=0.0)
+    variables += _vector(n, "Kp", vr, "N.m/rad", "Proportional gain", start=list(starts.get("Kp", [0.0] * n)),
+                         minimum=0.0)
+    variables += _vector(n, "Kd", vr + n, "N.m.s/rad", "Derivative gain", start=list(starts.get("Kd", [0.0] * n)),
+                         minimum=0.0)
     variables.append(_parameter("gamma", vr + 2 * n, "Real", "Learning gain gamma (eq. 6), >= 0",
                                 law.DEFAULT_GAMMA, "1", 0.0))
     variables += _vector(n, "gamma_weight", vr + 2 * n + 1, "1", "Weight of gamma", start=1.0, minimum=0.0,

@@ -20,6 +20,8 @@ import numpy as np
 
 PHASE_MARGIN_DEG = 60.0
 ZETA = 1.0
+COMMUNICATION_DELAY = 2  # steps, as `ellipse`'s two hops, beyond the computation's one
+COUPLING_STRIDE = 50  # the postures of the lap M is checked at: every 50th sample
 
 
 def crossover_ratio(zeta=ZETA):
@@ -47,6 +49,14 @@ def coupling_scale(arm, postures, J):
     M = np.array(crba(np.asarray(postures).T, arm.p)).reshape(arm.n, len(postures), arm.n).transpose(1, 0, 2)
     scale = 1.0 / np.sqrt(J)
     return float(min(1.0, min(np.linalg.eigvalsh(scale[:, None] * m * scale[None, :]).min() for m in M)))
+
+
+def lap_gains(arm, reference, delay_steps=1 + COMMUNICATION_DELAY):
+    """(Kp, Kd, omega_j, D, s) of `arm` on the lap `reference` (its step and postures) with `ellipse`'s delay."""
+    D = joint_inertia(arm)
+    coupling = coupling_scale(arm, reference.q_d[::COUPLING_STRIDE], D)
+    Kp, Kd, omega_j = pd_gains(D, reference.dt, delay_steps, coupling)
+    return Kp, Kd, omega_j, D, coupling
 
 
 def pd_gains(D, dt, delay_steps, coupling=1.0, phase_margin_deg=PHASE_MARGIN_DEG, zeta=ZETA):

@@ -15,9 +15,8 @@ import numpy as np
 from ..analysis.siso import joint_table
 from .arm_view import INERTIA_NAMES
 from .ellipse_task import MARGIN_DEG, SHRINK, TORQUE_SHARE, VELOCITY_SHARE, place_ellipse, task_dimension
-from .gains import PHASE_MARGIN_DEG, ZETA, coupling_scale, joint_inertia, pd_gains
+from .gains import COMMUNICATION_DELAY, PHASE_MARGIN_DEG, ZETA, lap_gains
 
-COMMUNICATION_DELAY = 2  # steps, as `ellipse`'s two hops
 NOMINAL_SCALE = 0.85
 GAMMA = 1.0
 GAMMA_HALVINGS = 3
@@ -26,7 +25,6 @@ TRIALS = 4
 SEED = 1
 COMMENT_WIDTH = 110
 GAIN_DIGITS = 5  # significant
-COUPLING_STRIDE = 50  # the postures of the lap M is checked at: every 50th sample
 
 
 def _number(value, digits=10):
@@ -68,9 +66,7 @@ def scenario_text(arm, name, placement=None, arm_entry=None):
     task, reference = placement.task, placement.reference
     dt = reference.dt
     delay = 1 + COMMUNICATION_DELAY
-    D = joint_inertia(arm)
-    coupling = coupling_scale(arm, reference.q_d[::COUPLING_STRIDE], D)
-    Kp, Kd, omega_j = pd_gains(D, dt, delay, coupling)
+    Kp, Kd, omega_j, D, coupling = lap_gains(arm, reference, delay)
     shift = 1 + delay  # the loop's delay and the sampled plant's own step, as `ellipse`'s 4
     gamma, worst_learning = _learning_gain(D, arm.damping, Kp, Kd, shift, dt)
     if task_dimension(arm.n) == 6:
