@@ -55,7 +55,7 @@ def apply_overrides(scenario, overrides):
 
 
 def _elements(unit, key, text, where):
-    """(variable name, text) pairs: one, or seven for a vector written as [v1, ..., v7]."""
+    """(variable name, text) pairs: one, or one per element for a vector written as [v1, ..., vn]."""
     if not text.startswith("["):
         return [(key, text)]
     if f"{key}[1]" not in unit.variables:

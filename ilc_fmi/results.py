@@ -146,7 +146,7 @@ def read_signals(path):
 
 
 def error_statistics(e):
-    """Per-joint statistics of |e| in degrees, as lists of 7 floats."""
+    """Per-joint statistics of |e| in degrees, as lists of one float per joint."""
     abs_deg = np.degrees(np.abs(e))
     return {
         "max_abs_error_deg": abs_deg.max(axis=0).tolist(),
