@@ -34,7 +34,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from .arm import DEFAULT_ARM, ArmError, load_arm
-from .arm.parameters import layout, parameter_vector
+from .arm.parameters import link_values
 from .controller import norm_optimal
 from .files import read_regular_file
 from .initial_state import at_rest, scenario_settled_start
@@ -119,11 +119,10 @@ def source_arm(source, spec=None):
 
 def _inertial_values(arm, inertial_set, prefix, where):
     try:
-        p = parameter_vector(arm, inertial_set)
+        values = link_values(arm, inertial_set)
     except ValueError as err:
         raise ScenarioError(f"{where}: {err}") from None
-    at = layout(arm)
-    return {prefix + q.name: float(p[at.index[q.name]]) for q in at.link_parameters}
+    return {prefix + name: value for name, value in values.items()}
 
 
 def _expand(arm, table, where, prefix_for_sets):

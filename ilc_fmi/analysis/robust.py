@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..arm import parameters as P
+from ..arm.parameters import link_values
 from ..initial_state import joint_vector, parameter_value
 from ..overrides import apply_overrides
 from ..scenario import load_scenario
@@ -46,13 +46,6 @@ def _vector_text(values):
     return "[" + ", ".join(repr(float(v)) for v in values) + "]"
 
 
-def _inertial_set_values(arm, name):
-    """{parameter: value} of a named inertial set's link parameters."""
-    p = P.parameter_vector(arm, name)
-    layout = P.layout(arm)
-    return {f"plant.{parameter.name}": float(p[layout.index[parameter.name]]) for parameter in layout.link_parameters}
-
-
 def default_plants(arm, plant):
     """[Plant] of the default set around a loaded scenario's plant unit, without the variants that would
     change nothing."""
@@ -69,7 +62,7 @@ def default_plants(arm, plant):
     plants += [Plant(f"input_delay={steps}", {"plant.input_delay": steps}, {"plant.input_delay": str(steps)})
                for steps in INPUT_DELAYS if steps != delay]
     for name in sorted(arm.inertial_sets):
-        values = _inertial_set_values(arm, name)
+        values = {f"plant.{key}": value for key, value in link_values(arm, name).items()}
         if any(float(parameter_value(plant, key.partition(".")[2])) != value for key, value in values.items()):
             plants.append(Plant(f"inertial_set={name}", {"plant.inertial_set": name},
                                 {key: repr(value) for key, value in values.items()}))

@@ -141,3 +141,10 @@ def parameter_vector(
     p[at.payload_position] = payload_position
     p[at.gravity] = (0.0, 0.0, -arm.gravity) if gravity is None else gravity
     return p
+
+
+def link_values(arm, inertial_set):
+    """{parameter name: value} of an inertial set's link parameters (masses, centres of mass, inertias):
+    what naming the set in a scenario sets. ValueError for an unknown set."""
+    p, at = parameter_vector(arm, inertial_set), layout(arm)
+    return {q.name: float(p[at.index[q.name]]) for q in at.link_parameters}
