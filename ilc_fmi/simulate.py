@@ -49,7 +49,8 @@ def _check_time_grid(scenario, reference, where):
     return reference
 
 
-def _tool_path(arm, q):
+def tool_path(arm, q):
+    """The tool point's path (N, 3) over the joint positions q (N, n)."""
     return np.array(_tool_pose_map(arm, len(q))(q.T)[0]).T
 
 
@@ -157,15 +158,18 @@ class _Options:
 
 
 class Fresh:
-    """What a run loads for itself alone: the archive unpacked into the run's own folder, the reference, the
-    FMUs instantiated (and freed at the end). A sweep's worker keeps them from point to point instead
-    (`sweep.worker`), with the same three calls."""
+    """What a run loads for itself alone: the archive unpacked into the run's own folder, the reference and
+    its tool path, the FMUs instantiated (and freed at the end). A sweep's worker keeps them from point to
+    point instead (`sweep.worker`), with the same four calls."""
 
     def scenario(self, archive, work):
         return load_scenario(archive, work)
 
     def reference(self, path, n_joints):
         return read_reference(path, n_joints)
+
+    def reference_tool_path(self, arm, q_d):
+        return tool_path(arm, q_d)
 
     def master(self, scenario, time):
         """A context manager giving the Master of `scenario`'s trials on `time`."""
@@ -287,7 +291,7 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
     if options.signals and options.compact:
         folder.write(results.REFERENCE_SIGNALS, results.reference_writer(reference.time, reference.q_d))
     reference_parameter = {"reference": str(reference_path)}
-    tool_d = _tool_path(scenario.arm, reference.q_d)
+    tool_d = loads.reference_tool_path(scenario.arm, reference.q_d)
     with loads.master(scenario, reference.time) as master:
         for k in range(len(done), options.count):
             started = clock.perf_counter()
@@ -308,7 +312,7 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
                 name = results.trial_name(k, options.compact)
                 folder.write(name, results.signals_writer(name, reference.time, signals))
             stats = dict(results.error_statistics(signals["e"]), **results.effort_statistics(signals),
-                         **results.tool_error_statistics(tool_d, _tool_path(scenario.arm, signals["q"])))
+                         **results.tool_error_statistics(tool_d, tool_path(scenario.arm, signals["q"])))
             summary["trials"].append({"trial": k, **stats})
             results.write_summary(folder, summary)
             worst = int(np.argmax(stats["max_abs_error_deg"]))
@@ -361,7 +365,7 @@ def _plot(folder, summary, reference, tool_d, options, arm):
 
     learned = {e["trial"]: learned_by(e["trial"]) for e in summary["trials"] if e["trial"] > 0}
     curves = report.RunCurves(time=reference.time, q_d=reference.q_d, first=first, last=last, tau_ilc=learned,
-                              tool_d=tool_d, tool={s["trial"]: _tool_path(arm, s["q"]) for s in (first, last)})
+                              tool_d=tool_d, tool={s["trial"]: tool_path(arm, s["q"]) for s in (first, last)})
     report.plot_run(folder, summary, curves)
 
 

@@ -70,6 +70,7 @@ class Kept:
         self.archive.write_bytes(data)
         self._scenario = self._pristine = self._master = None
         self._references = {}
+        self._tool_d = None  # (q_d, arm, the tool path of q_d) of the last point
         self._trial_seconds = np.zeros(2)  # of the Masters let go
         self.masters_made = 0  # Masters instantiated for this archive (each: both FMUs)
 
@@ -94,6 +95,16 @@ class Kept:
                 array.flags.writeable = False  # shared by the points
             self._references[key] = reference
         return self._references[key]
+
+    def reference_tool_path(self, arm, q_d):
+        """The tool path of the last point's reference when this is that reference (a kept one), else anew."""
+        if self._tool_d is None or self._tool_d[0] is not q_d or self._tool_d[1] is not arm:
+            from ..simulate import tool_path
+
+            tool = tool_path(arm, q_d)
+            tool.flags.writeable = False  # shared by the points
+            self._tool_d = (q_d, arm, tool)
+        return self._tool_d[2]
 
     @contextlib.contextmanager
     def master(self, scenario, time):
