@@ -6,7 +6,9 @@ whose own map is not monotonic (gamma 1, no Q-filter); the figures of each plant
 """
 
 import json
+import shutil
 import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -81,7 +83,8 @@ def test_a_destabilising_delay_is_an_unstable_row_and_the_worst_without_a_traceb
 
 
 def test_the_cli_prints_the_set_as_json_and_exits_0(make_short_archive, tmp_path, capsys):
-    archive = make_short_archive()
+    # the archive alone: beside its source, the command would pack that again, on the full reference
+    archive = Path(shutil.copy(make_short_archive(), tmp_path / "short.ssp"))
     assert main(["analyze", str(archive), "--robust", "--json", "--out", str(tmp_path)]) == 0
     found = json.loads(capsys.readouterr().out)
     assert {"scenario", "robust", "worst", "seconds"} <= set(found)
