@@ -107,8 +107,8 @@ def test_show_filters_by_glob_and_suggests_the_closest_name(full_build, capsys):
 def test_set_gives_the_same_run_as_an_archive_with_those_values(make_short_archive, tmp_path):
     changed = SHORT_SOURCE.replace("gamma = 1.0", "gamma = 0.5").replace("platform_accel_rms = 0.1",
                                                                         "platform_accel_rms = 0.1\npayload_mass = 2.0")
-    packed = simulate(make_short_archive(changed), out=tmp_path / "packed", trials=2, echo=quiet)
-    overridden = simulate(make_short_archive(), out=tmp_path / "set", trials=2, echo=quiet,
+    packed = simulate(make_short_archive(changed), out=tmp_path / "packed", trials=2, echo=quiet, plots=False)
+    overridden = simulate(make_short_archive(), out=tmp_path / "set", trials=2, echo=quiet, plots=False,
                           overrides={"controller.gamma": "0.5", "plant.payload_mass": "2"})
     for k in (0, 1):
         assert results.trial_file(tmp_path / "packed", k).read_bytes() == results.trial_file(tmp_path / "set",
@@ -120,7 +120,7 @@ def test_set_gives_the_same_run_as_an_archive_with_those_values(make_short_archi
 
 
 def test_set_vectors_and_trial_settings(make_short_archive, tmp_path):
-    summary = simulate(make_short_archive(), out=tmp_path / "out", echo=quiet,
+    summary = simulate(make_short_archive(), out=tmp_path / "out", echo=quiet, plots=False,
                        overrides={"controller.Kd": "[70, 70, 50, 40, 15, 12, 8]", "trials.count": "1",
                                   "plant.seed": "9"})
     assert [t["trial"] for t in summary["trials"]] == [0]
@@ -152,11 +152,11 @@ def test_set_refuses_what_the_archive_would_refuse_in_one_line(make_short_archiv
 
 def test_resume_compares_the_values_set_too(make_short_archive, tmp_path):
     archive = make_short_archive()
-    simulate(archive, out=tmp_path / "out", trials=1, echo=quiet, overrides={"controller.gamma": "0.5"})
+    simulate(archive, out=tmp_path / "out", trials=1, echo=quiet, plots=False, overrides={"controller.gamma": "0.5"})
     with pytest.raises(ResultsError, match=r"controller.gamma 0.5 -> 0.6"):
-        simulate(archive, out=tmp_path / "out", trials=2, resume=True, echo=quiet,
+        simulate(archive, out=tmp_path / "out", trials=2, resume=True, echo=quiet, plots=False,
                  overrides={"controller.gamma": "0.6"})
-    resumed = simulate(archive, out=tmp_path / "out", trials=2, resume=True, echo=quiet,
+    resumed = simulate(archive, out=tmp_path / "out", trials=2, resume=True, echo=quiet, plots=False,
                        overrides={"controller.gamma": "0.5"})
     assert [t["trial"] for t in resumed["trials"]] == [0, 1]
 
@@ -254,7 +254,7 @@ def test_progress_counts_trials_from_one_of_n_with_the_runs_time_left(make_short
             return True
 
     screen = Terminal()
-    simulate(make_short_archive(), out=tmp_path / "out", trials=2, echo=quiet, progress=Progress(screen))
+    simulate(make_short_archive(), out=tmp_path / "out", trials=2, echo=quiet, plots=False, progress=Progress(screen))
     drawn = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())  # without the terminal's colours and moves
     # the percentage is of the whole run: the second of two trials starts at half way; then the run's time left
     assert re.search(r"trial 0 \(1 of 2\) \S+ +([0-9]|[1-4][0-9]|50)% [0-9:-]+ left", drawn), drawn
@@ -262,8 +262,10 @@ def test_progress_counts_trials_from_one_of_n_with_the_runs_time_left(make_short
     assert not re.search(r"trial 1 \(2 of 2\) \S+ +([0-9]|[1-4][0-9])% ", drawn), drawn
     assert duration_text(59.6) == "1 min 00 s" and duration_text(3725) == "1 h 02 min" and duration_text(4) == "4 s"
     silent, not_a_terminal = Terminal(), io.StringIO()
-    simulate(make_short_archive(), out=tmp_path / "q", trials=1, echo=quiet, progress=Progress(silent, quiet=True))
-    simulate(make_short_archive(), out=tmp_path / "p", trials=1, echo=quiet, progress=Progress(not_a_terminal))
+    simulate(make_short_archive(), out=tmp_path / "q", trials=1, echo=quiet, plots=False,
+             progress=Progress(silent, quiet=True))
+    simulate(make_short_archive(), out=tmp_path / "p", trials=1, echo=quiet, plots=False,
+             progress=Progress(not_a_terminal))
     assert silent.getvalue() == "" and not_a_terminal.getvalue() == ""
 
 
@@ -292,15 +294,15 @@ def test_the_interrupt_hint_is_the_command_to_run(make_short_archive, tmp_path, 
 
 
 def test_rms_over_all_joints_is_in_the_summary(make_short_archive, tmp_path):
-    summary = simulate(make_short_archive(), out=tmp_path / "out", trials=1, echo=quiet)
+    summary = simulate(make_short_archive(), out=tmp_path / "out", trials=1, echo=quiet, plots=False)
     entry = summary["trials"][0]
     assert entry["rms_all_deg"] == pytest.approx(np.sqrt(np.mean(np.square(entry["rms_error_deg"]))), rel=1e-12)
 
 
 def test_the_default_npz_holds_the_csvs_numbers_in_less_than_half_the_space(make_short_archive, tmp_path):
     archive = make_short_archive()
-    plain = simulate(archive, out=tmp_path / "csv", trials=2, echo=quiet, compact=False)
-    default = simulate(archive, out=tmp_path / "npz", trials=2, echo=quiet)
+    plain = simulate(archive, out=tmp_path / "csv", trials=2, echo=quiet, plots=False, compact=False)
+    default = simulate(archive, out=tmp_path / "npz", trials=2, echo=quiet, plots=False)
     assert default["trials"] == plain["trials"]
     with np.load(tmp_path / "npz" / "reference.npz") as reference:  # plain numpy reads them
         q_d = reference["q_d"]
@@ -319,10 +321,10 @@ def test_the_default_npz_holds_the_csvs_numbers_in_less_than_half_the_space(make
     npz_bytes = sum(results.trial_file(tmp_path / "npz", k).stat().st_size for k in (0, 1))
     assert npz_bytes < 0.5 * csv_bytes, (npz_bytes, csv_bytes)
     with pytest.raises(ResultsError, match="resume it with --csv"):
-        simulate(archive, out=tmp_path / "csv", trials=3, resume=True, echo=quiet)
+        simulate(archive, out=tmp_path / "csv", trials=3, resume=True, echo=quiet, plots=False)
     with pytest.raises(ResultsError, match="resume it without --csv"):
-        simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, compact=False)
-    resumed = simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet)
+        simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, plots=False, compact=False)
+    resumed = simulate(archive, out=tmp_path / "npz", trials=3, resume=True, echo=quiet, plots=False)
     assert [t["trial"] for t in resumed["trials"]] == [0, 1, 2]
     with pytest.raises(ResultsError, match="its q_d is in reference.npz"):
         results.parse_signals(results.trial_file(tmp_path / "npz", 0).read_bytes(), "trial_000.npz")

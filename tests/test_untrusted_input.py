@@ -89,7 +89,7 @@ def test_the_default_results_folder_is_named_after_the_archive_file(make_short_a
     original = make_short_archive()  # its system is named "short"
     copy = tmp_path / "my_copy.ssp"
     copy.write_bytes(original.read_bytes())
-    summary = simulate(copy, trials=1, echo=quiet)
+    summary = simulate(copy, trials=1, echo=quiet, plots=False)
     assert summary["scenario"] == "my_copy" and summary["system"] == "short"
     assert (tmp_path / "results" / "my_copy" / "summary.json").is_file()
     assert not (tmp_path / "results" / "short").exists()
@@ -128,8 +128,8 @@ def test_a_second_run_into_a_folder_in_use_is_refused(make_short_archive, tmp_pa
     out = tmp_path / "out"
     with RunFolder(out):  # as a run in another process holds it
         with pytest.raises(ResultsError, match="another ilc-fmi run is writing here"):
-            simulate(make_short_archive(), out=out, trials=1, echo=quiet)
-    simulate(make_short_archive(), out=out, trials=1, echo=quiet)  # free again once that run ends
+            simulate(make_short_archive(), out=out, trials=1, echo=quiet, plots=False)
+    simulate(make_short_archive(), out=out, trials=1, echo=quiet, plots=False)  # free again once that run ends
 
 
 def test_a_lock_held_by_another_process_is_seen_and_released_when_it_dies(tmp_path):
@@ -160,10 +160,10 @@ def test_the_default_folder_of_another_archive_with_the_same_name_is_not_taken_o
     first, second = tmp_path / "a" / "exp.ssp", tmp_path / "b" / "exp.ssp"
     first.write_bytes(make_short_archive().read_bytes())
     second.write_bytes(first.read_bytes())
-    simulate(first, trials=1, echo=quiet)
+    simulate(first, trials=1, echo=quiet, plots=False)
     with pytest.raises(ResultsError, match=f"holds the results of {first}"):
-        simulate(second, trials=1, echo=quiet)
-    simulate(first, trials=1, echo=quiet)  # the same file runs again into its folder
+        simulate(second, trials=1, echo=quiet, plots=False)
+    simulate(first, trials=1, echo=quiet, plots=False)  # the same file runs again into its folder
 
 
 def test_a_hand_edited_archive_beside_its_source_is_not_packed_away(tmp_path, plant_fmu, controller_fmu,
@@ -208,13 +208,13 @@ def test_build_packs_the_good_sources_and_names_each_bad_one(tmp_path, plant_fmu
 
 def test_resume_refuses_a_scenario_whose_content_changed_and_says_what(make_short_archive, tmp_path):
     out = tmp_path / "out"
-    simulate(make_short_archive(), out=out, trials=1, echo=quiet)
+    simulate(make_short_archive(), out=out, trials=1, echo=quiet, plots=False)
     other = make_short_archive(SHORT_SOURCE.replace("gamma = 1.0", "gamma = 0.01"))
     with pytest.raises(ResultsError, match=r"another scenario \(controller.gamma 1.0 -> 0.01\)"):
-        simulate(other, out=out, trials=2, resume=True, echo=quiet)
+        simulate(other, out=out, trials=2, resume=True, echo=quiet, plots=False)
     reseeded = make_short_archive(SHORT_SOURCE.replace("seed = 5", "seed = 6"))
     with pytest.raises(ResultsError, match="plant.seed 5 -> 6.*trials.seed 5 -> 6"):
-        simulate(reseeded, out=out, trials=2, resume=True, echo=quiet)
+        simulate(reseeded, out=out, trials=2, resume=True, echo=quiet, plots=False)
     summary = results.read_summary(out)
     assert [t["trial"] for t in summary["trials"]] == [0]  # nothing mixed in
 
@@ -223,7 +223,7 @@ def test_resume_refuses_a_corrupt_summary_with_one_line(make_short_archive, tmp_
     out = tmp_path / "out"
     archive = tmp_path / "alone.ssp"  # no source beside it, so the command runs it as it is
     archive.write_bytes(make_short_archive().read_bytes())
-    simulate(archive, out=out, trials=1, echo=quiet)
+    simulate(archive, out=out, trials=1, echo=quiet, plots=False)
     (out / "summary.json").write_text('{"trials": [')
     status = main(["simulate", str(archive), "--out", str(out), "--resume"])
     err = capsys.readouterr().err.strip()
