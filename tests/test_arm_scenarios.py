@@ -4,6 +4,7 @@ checks the iiwa's `ellipse` so)."""
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 from scenario_builds import native_twin
 from shipped_arms import SHIPPED
 from test_native_controller_ellipse import Q_TOLERANCE, TAU_TOLERANCE
@@ -71,21 +72,25 @@ def test_the_shipped_arm_scenario_is_what_scenario_new_writes(name, tmp_path):
 
 
 def test_the_controller_fmus_own_gains_track_the_arm_as_its_scenario_does(archives, build_dir, tmp_path):
-    """A scenario that leaves Kp and Kd to the controller FMUs' start values (as a host that sets none does)
+    """A scenario that leaves Kp and Kd to the controller FMU's start values (as a host that sets none does)
     tracks about as the arm's scenario: those start values are the gains `scenario new` gives the arm on the
-    FMUs' own reference, whose postures differ from the scenario's lap (the coupling scale with them)."""
+    FMU's own reference, whose postures differ from the scenario's lap (the coupling scale with them). The
+    native controller FMU starts at the same values."""
     arm, packed, (source, fmus, reference) = archives
+    starts = {}
+    for implementation in ("controller", "controller_native"):
+        variables = read_model_description(str(fmus[implementation])).modelVariables
+        starts[implementation] = {v.name: float(v.start) for v in variables if v.name.startswith(("Kp[", "Kd["))}
+    assert len(starts["controller"]) == 2 * arm.n and starts["controller"] == starts["controller_native"]
     lines = source.read_text().splitlines(keepends=True)
     gainless = tmp_path / f"{arm.name}_own_gains.toml"
     gainless.write_text("".join(line for line in lines if not line.startswith(("Kp =", "Kd ="))))
     assert len(gainless.read_text()) < len(source.read_text())
-    for implementation, path in (("python", gainless), ("native", native_twin(gainless, tmp_path / "native"))):
-        own = build_scenario(path, build_dir, fmus["plant"], fmus["controller"], fmus["controller_native"], reference,
-                             QUIET["echo"])
-        first = {}
-        for name, archive in (("own", own), ("scenario", packed[implementation])):
-            first[name] = max(simulate(archive, out=tmp_path / f"{implementation}_{name}", trials=1,
-                                   **QUIET)["trials"][0]["max_abs_error_deg"])
-        print(f"{arm.name}, {implementation}: max |e| of trial 0 with the FMU's own gains {first['own']:.3f} deg, "
-              f"with the scenario's {first['scenario']:.3f} deg")
-        assert max(first.values()) / min(first.values()) < 2.0, first
+    own = build_scenario(gainless, build_dir, fmus["plant"], fmus["controller"], fmus["controller_native"], reference,
+                         QUIET["echo"])
+    first = {}
+    for name, archive in (("own", own), ("scenario", packed["python"])):
+        first[name] = max(simulate(archive, out=tmp_path / name, trials=1, **QUIET)["trials"][0]["max_abs_error_deg"])
+    print(f"{arm.name}: max |e| of trial 0 with the FMU's own gains {first['own']:.3f} deg, with the scenario's "
+          f"{first['scenario']:.3f} deg")
+    assert max(first.values()) / min(first.values()) < 2.0, first
