@@ -180,9 +180,11 @@ class OnDask:
             if self.scheduler:
                 self._client = Client(self.scheduler, timeout="20s", security=Security())
             else:
+                # Worker logs below CRITICAL stay quiet: a point that fails says why in its outcome, and a worker
+                # whose heartbeat meets the scheduler closing at the end would print a traceback for nothing.
                 self._cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
                                              processes=True, host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
-                                             security=Security.temporary(), silence_logs=logging.ERROR)
+                                             security=Security.temporary(), silence_logs=logging.CRITICAL)
                 self._client = Client(self._cluster)
                 self._client.run(warm_up)  # a scheduler's workers may run other sweeps: only ours are warmed
         except (OSError, TimeoutError, ValueError, TypeError) as err:
