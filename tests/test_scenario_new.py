@@ -7,6 +7,7 @@ has a redundant joint in the plane), one with a vertical yaw joint and two pitch
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -212,15 +213,16 @@ def test_the_scenario_text_states_its_numbers(placed):
     assert controller["gamma"] in (1.0, 0.5, 0.25, 0.125)
 
 
-def test_scenario_new_for_the_iiwa_learns(tmp_path, monkeypatch, capsys):
+def test_scenario_new_for_the_iiwa_learns(tmp_path, monkeypatch, capsys, full_build):
     monkeypatch.chdir(tmp_path)
+    build_dir = Path(full_build["reference"]).parent  # the iiwa's FMUs, built once for the session
     assert cli.main(["scenario", "new", "--arm", "iiwa14", "--out", "x.toml"]) == 0
     assert cli.main(["scenario", "new", "--arm", "iiwa14", "--out", "x.toml"]) == 1
     assert cli.main(["scenario", "new", "--arm", "nosuch", "--out", "y.toml", "--force"]) == 1
     errors = capsys.readouterr().err.splitlines()
     assert errors[0] == "ilc-fmi: error: x.toml: exists; --force replaces it"
     assert errors[1].startswith("ilc-fmi: error: --arm nosuch: nosuch: no such arm") and len(errors) == 2
-    assert cli.main(["simulate", "x.toml", "--trials", "4", "--build-dir", str(tmp_path / "build"), "--out", "run",
+    assert cli.main(["simulate", "x.toml", "--trials", "4", "--build-dir", str(build_dir), "--out", "run",
                      "--quiet", "--summary-only"]) == 0
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     rms = [t["rms_all_deg"] for t in summary["trials"]]
