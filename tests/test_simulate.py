@@ -39,14 +39,16 @@ FIGURES_BYTES = 1.3e6
 BYTES_PER_SAMPLE_AND_TRIAL = (20e6 - FIGURES_BYTES - 0.1e6) / (7 * 9665)
 
 
-def run(archive, out, **kwargs):
+def run(archive, out, plots=False, **kwargs):
+    """The run's summary and printed text; its figures only with `plots` (they took most of a short run's time)."""
     lines = []
-    summary = simulate(archive, out=out, echo=lines.append, progress=kwargs.pop("progress", Quiet()), **kwargs)
+    summary = simulate(archive, out=out, echo=lines.append, progress=kwargs.pop("progress", Quiet()), plots=plots,
+                       **kwargs)
     return summary, "\n".join(lines)
 
 
 def test_ellipse_starts_near_case_i_and_learns_towards_case_ii(full_build, tmp_path):
-    summary, text = run(full_build["archive"]["ellipse"], tmp_path, trials=4)
+    summary, text = run(full_build["archive"]["ellipse"], tmp_path, trials=4, plots=True)
     trials = summary["trials"]
     avg_1, max_1 = trials[0]["mean_abs_error_deg"], trials[0]["max_abs_error_deg"]
     avg_2, max_2 = trials[3]["mean_abs_error_deg"], trials[3]["max_abs_error_deg"]
@@ -108,7 +110,7 @@ def test_same_scenario_same_numbers_and_resume_equals_uninterrupted(make_short_a
     run(archive, tmp_path / "b")
     with pytest.raises(KeyboardInterrupt):
         interrupt = Interrupt(trial=1)
-        simulate(archive, out=tmp_path / "c", echo=lambda line: None,
+        simulate(archive, out=tmp_path / "c", echo=lambda line: None, plots=False,
                  progress=type("P", (), {"trial": interrupt.trial_progress})())
     assert [t["trial"] for t in results.read_summary(tmp_path / "c")["trials"]] == [0]
     assert not results.trial_file(tmp_path / "c", 1).exists()
