@@ -80,7 +80,7 @@ class Quiet:
 
 def test_scenario_step_size_runs_end_to_end(make_short_archive, controller_reference, tmp_path):
     archive = make_short_archive(SHORT_SOURCE.replace("seed = 5", "seed = 5\nstep_size = 0.002"), name="coarse")
-    summary = simulate(archive, out=tmp_path, trials=2, echo=lambda line: None, progress=Quiet())
+    summary = simulate(archive, out=tmp_path, trials=2, echo=lambda line: None, progress=Quiet(), plots=False)
     assert (summary["samples"], summary["step_size_s"]) == (151, 0.002)  # 0.3 s at 2 ms
     time, trial = results.read_signals(tmp_path / "trial_001.npz")
     np.testing.assert_allclose(np.diff(time), 0.002, rtol=1e-9)
