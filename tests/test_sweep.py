@@ -220,6 +220,37 @@ def test_resume_after_killing_the_sweep_skips_the_finished_points(archive, tmp_p
     assert len(read_table(out / "points.csv")) == 4
 
 
+def test_an_interrupt_while_the_cluster_starts_ends_the_sweep_with_the_resume_hint_and_no_worker_left(archive,
+                                                                                                     tmp_path):
+    """The local cluster starts in the background while the command checks the build and plans: Ctrl-C then
+    waits for the start, stops the cluster and exits 130 with the command that resumes, on one line."""
+    psutil = pytest.importorskip("psutil")  # installed with distributed
+    path = sweep_file(tmp_path, archive, 'trials = 1\n[grid]\n"controller.gamma" = [0.5, 1.0]\n')
+    command = [sys.executable, "-c", "import sys; from ilc_fmi.cli import main; sys.exit(main(sys.argv[1:]))",
+               "sweep", str(path), "--workers", "2", "--out", str(tmp_path / "out")]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        parent, deadline = psutil.Process(process.pid), time.monotonic() + 30
+        while not parent.children(recursive=True) and time.monotonic() < deadline:  # the cluster is starting
+            time.sleep(0.01)
+        started = parent.children(recursive=True)
+        assert started, "no worker process started"
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 130, (out, err)
+    assert err.splitlines()[-1] == (f"ilc-fmi: interrupted; `ilc-fmi sweep {path} --workers 2 --out "
+                                    f"{tmp_path / 'out'} --resume` continues from the last complete trial"), err
+    assert "Traceback" not in err
+    deadline = time.monotonic() + 10
+    while any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in started) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in started if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+
+
 def test_workers_0_runs_the_points_here_and_resume_runs_nothing_twice(archive, tmp_path, capsys):
     path = sweep_file(tmp_path, archive, 'trials = 1\n[grid]\n"plant.payload_mass" = [1.0]\n')
     out = tmp_path / "out"
