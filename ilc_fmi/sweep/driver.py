@@ -18,6 +18,7 @@ content and the values set over it. Every other point runs, continuing from its 
 trial where its folder holds a part of the same run.
 """
 
+import contextlib
 import hashlib
 import json
 import threading
@@ -70,10 +71,9 @@ def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, re
     out = Path(out) if out is not None else default_folder(sweep)
     with OwnedFolder(out, OUTPUTS, subfolders=POINT_FOLDERS) as owned:
         owned.start(keep_previous=resume, sweep=str(sweep.path), archive=Path(archive).name)
-        if engine is None:
-            with engine_for(workers, scheduler, dask_config) as engine:
-                return _run(sweep, points, Path(archive), owned, engine, resume, echo, task, plot, keep_signals)
-        return _run(sweep, points, Path(archive), owned, engine, resume, echo, task, plot, keep_signals)
+        where = engine_for(workers, scheduler, dask_config) if engine is None else contextlib.nullcontext(engine)
+        with where as engine:
+            return _run(sweep, points, Path(archive), owned, engine, resume, echo, task, plot, keep_signals)
 
 
 def _run(sweep, points, archive, owned, engine, resume, echo, task, plot, keep_signals):

@@ -194,10 +194,14 @@ class OnDask:
         except BaseException as err:  # noqa: BLE001  (raised in the caller's thread, where it belongs)
             self._failure = err
 
-    def _ready(self):
+    def _join(self):
+        """Wait for the start, if it is under way."""
         if self._starting is not None:
             self._starting.join()
             self._starting = None
+
+    def _ready(self):
+        self._join()
         if self._failure is not None:
             raise self._failure
 
@@ -212,9 +216,7 @@ class OnDask:
         return self._cluster
 
     def __exit__(self, *exc):
-        if self._starting is not None:
-            self._starting.join()
-            self._starting = None
+        self._join()
         if self._client is not None:
             # What the workers kept (FMUs, unpacked archives) goes with the sweep: a scheduler's workers outlive
             # it, and the local cluster's are stopped without their exit handlers.
