@@ -161,8 +161,10 @@ class OnDask:
         try:
             import dask
             import distributed  # noqa: F401
-        except ImportError:
-            raise SweepError("dask.distributed is not installed: pip install 'ilc-fmi[sweep]', or run the points "
+            if not self.scheduler:
+                import cryptography  # noqa: F401  (the local cluster's TLS credentials)
+        except ImportError as err:
+            raise SweepError(f"{err.name} is not installed: pip install 'ilc-fmi[sweep]', or run the points "
                              "in this process with --workers 0") from None
         self._config = dask.config.set(self.settings)
         self._config.__enter__()
