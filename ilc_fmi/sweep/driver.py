@@ -122,6 +122,7 @@ def _run(sweep, points, archive, owned, engine, resume, echo, task, plot, keep_s
                 written.append(writers.submit(_take_in, files, out / key, owned.folder, key, outcome, finish))
     for future in written:
         future.result()  # what a writer raised beyond a folder it could not write
+    engine.wind_down()
     failed = sum(r["status"] == "failed" for r in records)
     diverged = sum(r["status"] == "diverged" for r in records)
     if plot and any(r["trials"] for r in records):

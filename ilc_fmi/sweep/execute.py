@@ -131,6 +131,9 @@ class Serial:
         release_all()  # this process goes on after the sweep: its FMUs and unpacked archive go now
         return False
 
+    def wind_down(self):
+        """The points are all in: nothing to stop here, this process goes on to the plots."""
+
     def run(self, task, jobs, archive=None):
         """Yield (job key, outcome) as each finishes; `jobs` is [(key, args)]."""
         for key, args in jobs:
@@ -153,6 +156,8 @@ class OnDask:
         self.settings = dask_config or {}
         self._client = self._cluster = self._config = self._failure = None
         self._starting = None  # the thread that starts the cluster, until it is joined
+        self._stopping = None  # the thread that stops it, from wind_down until the exit joins it
+        self._stop_failure = None
         self.submitted = False  # whether any point went to the workers (which then keep its archive)
 
     def __enter__(self):
@@ -217,8 +222,34 @@ class OnDask:
         self._ready()
         return self._cluster
 
+    def wind_down(self):
+        """The points are all in: stop the cluster in the background (a second or so of waiting for its
+        processes) while the caller writes the plots; the exit waits for it."""
+        self._join()
+        self._stopping = threading.Thread(target=self._stop_for_exit, name="ilc-fmi-cluster-stop", daemon=True)
+        self._stopping.start()
+
+    def _stop_for_exit(self):
+        try:
+            self._stop()
+        except BaseException as err:  # noqa: BLE001  (raised by the exit, in the caller's thread)
+            self._stop_failure = err
+
     def __exit__(self, *exc):
         self._join()
+        if self._stopping is None:
+            self._stop()
+        else:
+            self._stopping.join()
+            self._stopping = None
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
+        if self._stop_failure is not None and not any(exc):
+            raise self._stop_failure
+        return False
+
+    def _stop(self):
         if self._client is not None:
             # What the workers kept (FMUs, unpacked archives) goes with the sweep: a scheduler's workers outlive
             # it, and the local cluster's are stopped without their exit handlers.
@@ -232,10 +263,6 @@ class OnDask:
         if self._cluster is not None:
             self._cluster.close()
             self._cluster = None
-        if self._config is not None:
-            self._config.__exit__(None, None, None)
-            self._config = None
-        return False
 
     @property
     def dashboard(self):
