@@ -171,6 +171,39 @@ def test_a_point_on_a_worker_that_ran_other_points_gives_what_a_new_worker_gives
     assert not mine.folder.exists() and not theirs[0].folder.exists()
 
 
+def test_the_local_clusters_workers_leave_their_cores_to_the_points_unless_the_dask_config_says_otherwise():
+    """No profiler on the local cluster's workers, memory and system monitors every 1 and 2 s; the sweep's
+    --dask-config settings come first."""
+    import dask
+
+    from ilc_fmi.sweep.execute import OnDask
+
+    def settings():
+        return [dask.config.get(key) for key in ("distributed.worker.profile.enabled",
+                                                 "distributed.worker.memory.monitor-interval",
+                                                 "distributed.admin.system-monitor.interval")]
+
+    with OnDask(workers=1) as engine:
+        assert list(engine.client.run(settings).values()) == [[False, "1s", "2s"]]
+    with OnDask(workers=1, dask_config={"distributed.worker.profile.enabled": True}) as engine:
+        assert list(engine.client.run(settings).values()) == [[True, "1s", "2s"]]
+    assert settings()[0] is True  # Dask's own default again, once the sweep is over
+
+
+@pytest.mark.parametrize("package", ["distributed", "cryptography"])
+def test_a_missing_sweep_package_is_named_on_one_line_with_the_install_command(package, monkeypatch):
+    import importlib.util
+
+    from ilc_fmi.sweep.execute import OnDask
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == package else find_spec(name, *a))
+    with pytest.raises(SweepError) as raised:
+        OnDask(workers=1).__enter__()
+    assert str(raised.value) == (f"{package} is not installed: pip install 'ilc-fmi[sweep]', or run the points in "
+                                 "this process with --workers 0")
+
+
 def test_a_point_whose_worker_dies_is_run_again(archive, tmp_path):
     from sweep_tasks import dies_once  # tests/ is on the path of the workers too (they start as this process)
 

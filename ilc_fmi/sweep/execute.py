@@ -33,6 +33,13 @@ from .spec import SweepError
 from .worker import kept, release_all, warm_up
 
 LOOPBACK = "127.0.0.1"  # where the local cluster listens
+# The local cluster's defaults, under what `dask_config` sets: its workers' statistical profiler (100 samples a
+# second of the running point, for the dashboard's profile page) is off, and the memory and system monitors
+# look every second or two instead of 10 and 2 times a second; on a machine whose every core runs a point,
+# these threads take the cores' time from the points.
+LOCAL_CLUSTER_SETTINGS = {"distributed.worker.profile.enabled": False,
+                          "distributed.worker.memory.monitor-interval": "1s",
+                          "distributed.admin.system-monitor.interval": "2s"}
 
 
 class _Quiet:
@@ -163,15 +170,17 @@ class OnDask:
     def __enter__(self):
         """Start the cluster in the background (its processes start while the caller checks the build and
         plans the points); the first use of `client` waits for it and raises what the start raised."""
-        try:
-            import dask
-            import distributed  # noqa: F401
-            if not self.scheduler:
-                import cryptography  # noqa: F401  (the local cluster's TLS credentials)
-        except ImportError as err:
-            raise SweepError(f"{err.name} is not installed: pip install 'ilc-fmi[sweep]', or run the points "
-                             "in this process with --workers 0") from None
-        self._config = dask.config.set(self.settings)
+        import importlib.util
+
+        # distributed itself (0.3 s) is imported by the start, in the background
+        needed = ("dask", "distributed") + (() if self.scheduler else ("cryptography",))  # the TLS credentials
+        missing = next((name for name in needed if importlib.util.find_spec(name) is None), None)
+        if missing:
+            raise SweepError(f"{missing} is not installed: pip install 'ilc-fmi[sweep]', or run the points "
+                             "in this process with --workers 0")
+        import dask
+
+        self._config = dask.config.set({**(LOCAL_CLUSTER_SETTINGS if not self.scheduler else {}), **self.settings})
         self._config.__enter__()
         self._starting = threading.Thread(target=self._start, name="ilc-fmi-cluster-start", daemon=True)
         self._starting.start()
@@ -180,10 +189,10 @@ class OnDask:
     def _start(self):
         import logging
 
-        from distributed import Client, LocalCluster
-        from distributed.security import Security
-
         try:
+            from distributed import Client, LocalCluster
+            from distributed.security import Security
+
             if self.scheduler:
                 self._client = Client(self.scheduler, timeout="20s", security=Security())
             else:
