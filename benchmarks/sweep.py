@@ -10,6 +10,9 @@ From each point's record in sweep.json come the task's wall and CPU seconds, tho
   taken in turn (serial, 2 workers, serial, ...) after both cores were kept busy for a few seconds: this
   machine's cores run at up to half speed for the first second or two of load, and a shared host's
   neighbours change a run's time by tens of per cent; the best run is the one least disturbed;
+- the peer, in the same rounds: the two halves of the grid (a payload each) as two serial commands at
+  once, in processes of their own with no cluster: what two processes give on this machine, whose two
+  busy cores each run slower than one alone;
 - overhead per point: a task's time outside its trials (loading, the results folder, the statistics,
   shipping), wall and CPU, on average and for the first point of a process apart (which loads the
   archive and instantiates the FMUs that the later points reuse); on a loaded machine the wall time
@@ -49,21 +52,40 @@ scenario = "{{archive}}"
 trials = {TRIALS}
 [grid]
 "controller.gamma" = [0.5, 0.75, 1.0, 1.25]
-"plant.payload_mass" = [0.0, 2.0]
+"plant.payload_mass" = {{payloads}}
 """
+PAYLOADS = [0.0, 2.0]
 COMMAND = "import sys; from ilc_fmi.cli import main; sys.exit(main(sys.argv[1:]))"
 NETWORK = 125e6  # bytes per second: 1 Gbit/s
+
+
+def _command(path, out, workers):
+    return subprocess.Popen([sys.executable, "-c", COMMAND, "sweep", str(path), "--out", str(out), "--workers",
+                             str(workers), "--log-level", "warning"], stdout=subprocess.DEVNULL, cwd=ROOT)
+
+
+def _records(out, count=POINTS):
+    records = json.loads((Path(out) / "sweep.json").read_text())["points"]
+    assert len(records) == count and all(r["status"] == "done" for r in records), records
+    return records
 
 
 def _sweep(path, out, workers):
     load = os.getloadavg()[0]
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", COMMAND, "sweep", str(path), "--out", str(out), "--workers", str(workers)],
-                   check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+    assert _command(path, out, workers).wait() == 0
     wall = time.perf_counter() - start
-    records = json.loads((Path(out) / "sweep.json").read_text())["points"]
-    assert len(records) == POINTS and all(r["status"] == "done" for r in records), records
-    return wall, records, (load, os.getloadavg()[0])
+    return wall, _records(out), (load, os.getloadavg()[0])
+
+
+def _halves(paths, out):
+    """The peer: two serial commands at once, a payload each (half the points), in processes of their own
+    with no cluster: what two processes give on this machine at best. Seconds until both end."""
+    start = time.perf_counter()
+    commands = [_command(path, Path(out) / path.stem, 0) for path in paths]
+    assert [command.wait() for command in commands] == [0] * len(commands)
+    wall = time.perf_counter() - start
+    return wall, [r for path in paths for r in _records(Path(out) / path.stem, POINTS // len(paths))]
 
 
 def _warm_cores(seconds=3.0):
@@ -142,18 +164,23 @@ def run(archive, rounds=3, echo=print):
     echo(f"## 6. Sweep: {POINTS} points x {TRIALS} trials of the ellipse, serial vs 2 workers\n")
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-bench-") as tmp:
         path = Path(tmp) / "bench.toml"
-        path.write_text(SWEEP.format(archive=Path(archive).resolve()))
+        path.write_text(SWEEP.format(archive=Path(archive).resolve(), payloads=PAYLOADS))
+        halves = [Path(tmp) / f"half_{n}.toml" for n in range(len(PAYLOADS))]
+        for half, payload in zip(halves, PAYLOADS):
+            half.write_text(SWEEP.format(archive=Path(archive).resolve(), payloads=[payload]))
         _warm_cores()
-        runs = {0: [], 2: []}
+        runs, peer = {0: [], 2: []}, []
         for i in range(rounds):
             for workers in runs:
                 runs[workers].append(_sweep(path, Path(tmp) / f"workers_{workers}_{i}", workers))
+            peer.append(_halves(halves, Path(tmp) / f"halves_{i}"))
         (serial_wall, serial, serial_load), (parallel_wall, parallel, parallel_load) = \
             (min(runs[workers], key=lambda r: r[0]) for workers in runs)
         local_bytes, remote_bytes, unpacking, pooled, files = _remote_point(archive, serial[0]["overrides"],
                                                                     Path(tmp) / "unpacked")
         write = _driver_write(parallel, Path(tmp) / "state")
     started, stopped = _cluster_start_stop(2)
+    peer_wall, peer_records = min(peer, key=lambda r: r[0])
     serial_tasks = sum(r["seconds"] for r in serial)
     parallel_tasks = sum(r["seconds"] for r in parallel)
     idle = (2 * parallel_wall - parallel_tasks - (serial_wall - serial_tasks)) / POINTS
@@ -176,6 +203,10 @@ def run(archive, rounds=3, echo=print):
          f"{parallel_load[0]:.2f} -> {parallel_load[1]:.2f})")
     echo(f"speed-up:              {speedup:6.2f}   (round by round: "
          f"{', '.join(f'{s[0] / p[0]:.2f}' for s, p in zip(runs[0], runs[2]))})")
+    echo(f"peer, two serial commands at once, half the points each: {peer_wall:.1f} s   best of {rounds} "
+         f"({', '.join(f'{w:.1f}' for w, _ in peer)} s), speed-up {serial_wall / peer_wall:.2f} (round by round: "
+         f"{', '.join(f'{s[0] / w:.2f}' for s, (w, _) in zip(runs[0], peer))}): two processes on this machine "
+         f"with no cluster; 2 workers reach {peer_wall / parallel_wall:.0%} of it")
     for name, records in (("serial", serial), ("2 workers", parallel)):
         o = _outside(records)
         echo(f"overhead per point, {name}: {o['all'][0]:.3f} s wall, {o['all'][1]:.3f} s CPU outside the trials "
@@ -187,7 +218,8 @@ def run(archive, rounds=3, echo=print):
     echo("| | wall | tasks' own time | per point: wall, CPU | trials per point: wall, CPU | speed-up |")
     echo("|---|---:|---:|---:|---:|---:|")
     for name, wall, records in (("serial (`--workers 0`)", serial_wall, serial),
-                                ("2 workers (LocalCluster)", parallel_wall, parallel)):
+                                ("2 workers (LocalCluster)", parallel_wall, parallel),
+                                ("peer: 2 serial commands, a half each", peer_wall, peer_records)):
         tasks = sum(r["seconds"] for r in records)
         trials = (sum(r["trial_seconds"] for r in records) / POINTS, sum(r["trial_cpu_seconds"] for r in records)
                   / POINTS)
@@ -209,6 +241,7 @@ def run(archive, rounds=3, echo=print):
          f"the three, {1000 * driver:.1f} ms per point, lets one driver keep up with about "
          f"{free_core / driver:.0f} remote workers running points of {free_core:.2f} s (a point's CPU time, "
          f"its time on a core of its own; 100 such workers send {remote_bytes * 100 / free_core / 1e6:.0f} MB/s)")
-    return {"serial_wall": serial_wall, "parallel_wall": parallel_wall, "per_point": per_point, "speedup": speedup,
+    return {"serial_wall": serial_wall, "parallel_wall": parallel_wall, "peer_wall": peer_wall,
+            "per_point": per_point, "speedup": speedup,
             "idle": idle, "write": write, "local_bytes": local_bytes, "remote_bytes": remote_bytes,
             "unpacking": unpacking, "pooled": pooled}
