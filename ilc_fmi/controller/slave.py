@@ -90,7 +90,6 @@ STEP_TOLERANCE = 1e-5  # relative, on the communication step size
 GRID_TOLERANCE = 0.05  # in samples, on the communication point
 
 
-
 class _Kept:
     """The last few values this process computed, by what they were computed from. A few, not one: a run
     alternates trial 0's nominal model with the floor trial's (the plant's own), and a sweep's points too."""

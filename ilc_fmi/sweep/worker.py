@@ -1,12 +1,12 @@
 """What a process that runs sweep points keeps from point to point: each archive it was sent, unpacked once,
-with its reference read once and the FMUs of its trials instantiated once.
+with its reference read once (and its tool path computed once) and the FMUs of its trials instantiated once.
 
-A point's run (`simulate`) takes its scenario, reference and Master from here (`Kept` answers the calls of
-`simulate.Fresh`): the scenario with its archive's own values back in place before the point sets its
-values, and the same two FMU instances, which the Master resets (fmi2Reset: every variable back to its
-start value, as in a new instance) and sets up before every trial, as it does between the trials of one
-run. So a point gives the same numbers, to the bit, on a worker that ran other points before as on a new
-one (tests/test_sweep.py compares the two).
+A point's run (`simulate`) takes its scenario, reference, the reference's tool path and Master from here
+(`Kept` answers the calls of `simulate.Fresh`): the scenario with its archive's own values back in place
+before the point sets its values, and the same two FMU instances, which the Master resets (fmi2Reset:
+every variable back to its start value, as in a new instance) and sets up before every trial, as it does
+between the trials of one run. So a point gives the same numbers, to the bit, on a worker that ran other
+points before as on a new one (tests/test_sweep.py compares the two).
 
 Where: each archive in a private folder of this process (tempfile.mkdtemp: mode 0700, a new name), which
 holds the archive's file and what load_scenario unpacks from it; nothing else writes there. Keyed by the
