@@ -7,7 +7,7 @@ From each point's record in sweep.json come the task's wall and CPU seconds, tho
 (Master.run_trial, the floor trial included), the worker's process id and its peak resident size.
 
 - speed-up: the serial command's wall time over the 2-worker command's, each the best of `rounds` runs
-  taken in turn (serial, 2 workers, serial, ...) after both cores were kept busy for a few seconds: this
+  taken in turn (serial, 2 workers, the peer, serial, ...) after both cores were kept busy for a few seconds: this
   machine's cores run at up to half speed for the first second or two of load, and a shared host's
   neighbours change a run's time by tens of per cent; the best run is the one least disturbed;
 - the peer, in the same rounds: the two halves of the grid (a payload each) as two serial commands at
