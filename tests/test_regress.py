@@ -1,21 +1,27 @@
 """`ilc-fmi regress`: every committed case passes, and broken results fail with a report that says why."""
 
 import dataclasses
+import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cpu_dispatch import baseline_environment, baseline_only
 from fmpy import extract
 from fmpy.build import build_platform_binary
 
 from ilc_fmi import regress
 from ilc_fmi.cli import main
 from ilc_fmi.regress.cases import Tolerance
-from ilc_fmi.regress.compare import compare, parse_csv, to_csv
+from ilc_fmi.regress.compare import compare, parse_csv, read_reference, to_csv
+from ilc_fmi.regress.run import run_case
 
 CASES = regress.find_cases()
 PLANT_CASES = [c for c in CASES if c.stem.startswith("plant_")]
+CLOSED_ELLIPSE = regress.load_case(next(c for c in CASES if c.stem == "closed_ellipse"))
 
 
 @pytest.fixture(scope="session")
@@ -27,6 +33,68 @@ def regression_artifacts(full_build):
 @pytest.mark.parametrize("case", CASES, ids=[c.stem for c in CASES])
 def test_committed_case_passes(fmu_regression, case):
     assert fmu_regression(case).compared > 0
+
+
+# The committed cases again, in a process whose numpy runs its baseline SIMD paths: what another CPU of
+# this architecture rounds differently must stay inside every tolerance (tests/cpu_dispatch.py).
+DISPATCH_RUN = """
+import json, sys
+from ilc_fmi import regress
+paths = json.loads(sys.argv[1])
+artifacts = regress.Artifacts(paths["build"], plant=paths["plant"], controller=paths["controller"],
+                              archives=paths["archives"])
+for case in regress.find_cases():
+    outcome = regress.check_case(case, artifacts)
+    print(("PASS " if outcome.passed else "FAIL ") + outcome.report().splitlines()[0])
+"""
+
+
+def test_committed_cases_pass_on_numpy_baseline_paths(regression_artifacts, tmp_path):
+    if not baseline_only():
+        pytest.skip("this CPU runs no numpy dispatch target beyond the baseline")
+    paths = {"build": str(tmp_path), "plant": str(regression_artifacts.plant()),
+             "controller": str(regression_artifacts.controller()),
+             "archives": {name: str(regression_artifacts.archive(name)) for name in ("nominal", "ellipse")}}
+    completed = subprocess.run([sys.executable, "-c", DISPATCH_RUN, json.dumps(paths)], capture_output=True,
+                               text=True, env=baseline_environment(), timeout=900)
+    assert completed.returncode == 0, completed.stderr
+    lines = completed.stdout.splitlines()
+    assert len(lines) == len(CASES) and all(line.startswith("PASS") for line in lines), completed.stdout
+
+
+@pytest.fixture(scope="module")
+def perturbed_closed_ellipse(regression_artifacts, tmp_path_factory):
+    """closed_ellipse run with Kp[2] changed by 1e-12 relative: rounding-sized, as another CPU's last bits."""
+    case = dataclasses.replace(CLOSED_ELLIPSE, overrides=dict(CLOSED_ELLIPSE.overrides,
+                                                              **{"controller.Kp[2]": "250.00000000025"}))
+    run = run_case(case, regression_artifacts, tmp_path_factory.mktemp("perturbed"))
+    return case, {name: run.signals[name][::case.decimate] for name in run.signals}, run.time[::case.decimate]
+
+
+def test_closed_loop_case_holds_under_a_rounding_sized_change(perturbed_closed_ellipse):
+    # With the encoder's quantisation this change moves q by 3.8e-3 rad (regression/cases/closed_ellipse.toml).
+    case, result, time = perturbed_closed_ellipse
+    ref_time, reference = read_reference(case.reference_path)
+    outcome = compare(time, {name: result[name] for name in reference}, ref_time, reference, case.tolerance_for)
+    assert outcome.passed, [f.message for f in outcome.findings]
+
+
+def test_closed_loop_case_fails_on_a_perturbed_reference(perturbed_closed_ellipse):
+    case, result, time = perturbed_closed_ellipse
+    ref_time, reference = read_reference(case.reference_path)
+    reference["q[4]"] = reference["q[4]"].copy()
+    reference["q[4]"][500:520] += 1e-8  # ten times the tolerance, for 0.2 s of trial 1
+    outcome = compare(time, {name: result[name] for name in reference}, ref_time, reference, case.tolerance_for)
+    assert [f.signal for f in outcome.findings] == ["q[4]"]
+    assert 500 <= int(np.argmin(np.abs(ref_time - outcome.findings[0].time))) < 520
+
+
+def test_closed_loop_case_fails_on_a_one_percent_gain_change(regression_artifacts):
+    gamma = {"controller.gamma": "0.404"}  # the scenario's 0.4
+    case = dataclasses.replace(CLOSED_ELLIPSE, overrides=dict(CLOSED_ELLIPSE.overrides, **gamma))
+    outcome = regress.check_case(case, regression_artifacts)
+    assert not outcome.passed
+    assert {f.signal.split("[")[0] for f in outcome.findings} == {"q", "tau"}
 
 
 def test_references_are_compact():

@@ -25,6 +25,8 @@
     closed_loop:
     scenario = "nominal"           # scenarios/<name>.toml, or a path to an .ssp relative to the case file
     trials = 2                     # the last one is compared
+    [set]                          # settings over the scenario's, as `ilc-fmi simulate --set` takes them
+    "plant.encoder_resolution" = 0.0
 
 An input holds its value at each communication point over the following interval, in ME as in CS.
 The reference of `cases/<name>.toml` is `references/<name>.csv` beside the cases folder.
@@ -44,7 +46,7 @@ KIND_KEYS = {
     "plant_cs": {"fmu", "stop_time", "step_size", "start_values", "inputs"},
     "plant_me": {"fmu", "stop_time", "step_size", "start_values", "inputs", "solver_tolerance"},
     "controller": {"fmu", "stop_time", "step_size", "start_values", "inputs"},
-    "closed_loop": {"scenario", "trials"},
+    "closed_loop": {"scenario", "trials", "set"},
 }
 PROFILE_KEYS = {"constant", "steps", "amplitude", "frequency", "phase_deg"}
 TOLERANCE_KEYS = ("abs", "rel", "time")
@@ -100,6 +102,7 @@ class Case:
     inputs: dict = field(default_factory=dict)  # name -> Profile
     scenario: str = ""
     trials: int = 2
+    overrides: dict = field(default_factory=dict)  # closed_loop: `--set` name -> text
 
     @property
     def reference_path(self):
@@ -120,6 +123,20 @@ def _number(value, where, positive=False):
     if value < 0 or (positive and value == 0):
         raise CaseError(f"{where}: must be {'> 0' if positive else '>= 0'}, is {value!r}")
     return value
+
+
+def _setting_text(value, where):
+    """A [set] value as the text `--set NAME=VALUE` would give (checked against the scenario when it runs)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(_finite(value, where))
+    if isinstance(value, str):
+        return value
+    if isinstance(value, list) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                 for v in value):
+        return "[" + ", ".join(repr(_finite(v, where)) for v in value) + "]"
+    raise CaseError(f"{where}: needs a number, a boolean, a string or a list of numbers, has {value!r}")
 
 
 def _table(spec, key, where):
@@ -187,6 +204,8 @@ def load_case(path):
         if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
             raise CaseError(f"{path}: trials must be an integer >= 1, is {trials!r}")
         case.scenario, case.trials = scenario, trials
+        case.overrides = {name: _setting_text(value, f"{path}: [set] {name!r}")
+                          for name, value in _table(spec, "set", str(path)).items()}
         return case
 
     if "fmu" in spec:

@@ -14,6 +14,7 @@ from ..controller import build_controller_fmu
 from ..fmu_log import fmu_log
 from ..initial_state import trial_start
 from ..master import Master, TrialFailed
+from ..overrides import apply_overrides
 from ..plant import build_plant_fmu
 from ..reference_file import read_reference
 from ..scenario import load_scenario
@@ -176,6 +177,10 @@ def _closed_loop(case, artifacts, workdir):
         scenario = load_scenario(archive, workdir / "scenario")
     except ScenarioError as err:
         raise CaseError(str(err)) from None
+    try:
+        apply_overrides(scenario, case.overrides)
+    except ScenarioError as err:
+        raise CaseError(f"{case.path}: [set] {err}") from None
     reference_path = scenario.root / REFERENCE
     reference = read_reference(reference_path)
     with Master(scenario, reference.time) as master:
