@@ -22,3 +22,9 @@ def baseline_only():
 def baseline_environment():
     """os.environ for a subprocess whose numpy runs its baseline paths."""
     return dict(os.environ, NPY_DISABLE_CPU_FEATURES=baseline_only())
+
+
+def widest_target():
+    """The last (widest) dispatch target this CPU runs, or "baseline": what names a machine class."""
+    running = [target for target in __cpu_dispatch__ if __cpu_features__.get(target)]
+    return running[-1] if running else "baseline"

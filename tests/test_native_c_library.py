@@ -642,6 +642,23 @@ def test_grid_count_is_len_of_resample_grid(lib):
     assert lib.t_resample_grid_count(1.0, 0.0) == 0 and lib.t_resample_grid_count(np.nan, 1e-3) == 0
 
 
+def _hermite5_rounding_bound(dt, q, qd, qdd, time):
+    """Per sample and derivative, 16 eps times the sum of |weight x knot| / dt^d that the interpolant adds
+    up: two summation orders (with or without fused multiply-adds, any SIMD width) of six terms each differ
+    by less than 2 x 5 eps of it, and the weights' own rounding fits in the rest. For qdd the sum is some
+    1e7 times the result (q ~ 1 rad over dt^2 ~ 1e-6 s^2), so 1e-8 relative is what any CPU may see."""
+    n = len(q)
+    x = np.clip(time / dt, 0.0, n - 1.0)
+    i = np.minimum(np.floor(x).astype(int), n - 2)
+    s = (x - i)[:, None]
+    powers = s ** np.arange(6)
+    d_powers = np.concatenate([np.zeros_like(s), powers[:, :5] * np.arange(1, 6)], axis=1)
+    dd_powers = np.concatenate([np.zeros((len(s), 2)), powers[:, :4] * (np.arange(2, 6) * np.arange(1, 5))], axis=1)
+    knots = [np.abs(k) for k in (q[i], dt * qd[i], dt**2 * qdd[i], q[i + 1], dt * qd[i + 1], dt**2 * qdd[i + 1])]
+    return [16 * np.finfo(float).eps * sum(np.abs(p @ resample._BASIS.T)[:, k:k + 1] * knots[k] for k in range(6))
+            / dt**d for d, p in enumerate((powers, d_powers, dd_powers))]
+
+
 @pytest.mark.parametrize("h", [1e-3, 5e-4, 2e-3, DT * 1.5])
 def test_hermite5_is_resample_hermite5(lib, ellipse_reference_csv, h):
     ref = read_reference(ellipse_reference_csv)
@@ -650,14 +667,16 @@ def test_hermite5_is_resample_hermite5(lib, ellipse_reference_csv, h):
     m = len(time_points)
     assert lib.t_resample_grid_count(duration, h) == m
     expected = resample.hermite5(ref.dt, ref.q_d, ref.qd_d, ref.qdd_d, time_points)
+    bounds = _hermite5_rounding_bound(ref.dt, ref.q_d, ref.qd_d, ref.qdd_d, time_points)
     outputs = [np.zeros((m, 7)) for _ in range(3)]
     inputs = [np.ascontiguousarray(a) for a in (ref.q_d, ref.qd_d, ref.qdd_d)]
     lib.t_resample_hermite5(ref.dt, len(ref), 7, *map(_ptr, inputs), h, m, *map(_ptr, outputs))
-    for ours, theirs, name in zip(outputs, expected, ("q_d", "qd_d", "qdd_d")):
-        error = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
-        print(f"hermite5 h={h:.6g} {name}: max |C - numpy| / max |numpy| = {error:.2e}")
-        # 0 where numpy's BLAS fuses multiply-adds as the C code does; about 1.5e-12 where it does not
-        assert error <= 1e-11, name
+    for ours, theirs, bound, name in zip(outputs, expected, bounds, ("q_d", "qd_d", "qdd_d")):
+        difference = np.abs(ours - theirs)
+        ratio = np.max(np.divide(difference, bound, out=np.where(difference > 0, np.inf, 0.0), where=bound > 0))
+        print(f"hermite5 h={h:.6g} {name}: max |C - numpy| / rounding bound = {ratio:.2e}")
+        # 0 where numpy fuses multiply-adds as the C code does; 5.1e-9 relative seen on an AVX-512 CPU
+        assert ratio <= 1.0, name
 
 
 # ---- other platforms ----

@@ -29,7 +29,14 @@ from ilc_fmi.ssp import ScenarioError
 from ilc_fmi.toml_file import read_toml
 
 ROOT = Path(__file__).resolve().parents[1]
+# Native C against numpy, on any CPU. On the reference's own samples both compute the same sums in
+# another order: 1e-9 N.m and 1e-12 rad hold (seen: below 1e-11 N.m). Where the controller resamples the
+# reference to the host's step, q_d's derivatives are quintic Hermite sums of terms some 1e4 (qd_d) and
+# 1e7 (qdd_d) times their value, whose rounding depends on the SIMD path: up to 1e-8 relative
+# (test_native_c_library's bound; 5.1e-9 seen on an AVX-512 CPU), which tau_id = M qdd_d + ... and
+# Kd de carry into the torque as up to some 1e-8 N.m (1.3e-9 seen).
 TAU_TOLERANCE = 1e-9  # N.m
+RESAMPLED_TAU_TOLERANCE = 1e-7  # N.m
 E_TOLERANCE = 1e-12  # rad
 JOINTS = range(1, 8)
 OUTPUTS = ("tau", "tau_id", "tau_fb", "tau_ilc", "e")
@@ -152,6 +159,7 @@ CASES = {
 def test_trials_agree_with_the_python_fmu(case, controller_fmu, native_fmu, controller_reference,
                                           paper_step_reference, tmp_path):
     settings, step = CASES[case]
+    tau_tolerance = TAU_TOLERANCE if step is None else RESAMPLED_TAU_TOLERANCE
     reference = controller_reference if step is None else paper_step_reference
     ref = read_reference(reference)
     step = step or ref.dt
@@ -169,9 +177,9 @@ def test_trials_agree_with_the_python_fmu(case, controller_fmu, native_fmu, cont
         python, native = results
         assert python.shape == native.shape == (int(ref.time[-1] / step + 1e-6) + 1, 35)
         tau_columns = slice(0, 28)
-        np.testing.assert_allclose(native[:, tau_columns], python[:, tau_columns], rtol=0, atol=TAU_TOLERANCE)
+        np.testing.assert_allclose(native[:, tau_columns], python[:, tau_columns], rtol=0, atol=tau_tolerance)
         np.testing.assert_allclose(native[:, 28:], python[:, 28:], rtol=0, atol=E_TOLERANCE)
-        np.testing.assert_allclose(memories[1], memories[0], rtol=0, atol=TAU_TOLERANCE)
+        np.testing.assert_allclose(memories[1], memories[0], rtol=0, atol=tau_tolerance)
         assert np.abs(memories[0]).max() > 0.0  # it learns
         if settings.get("tau_saturation"):
             saturated |= bool(np.any(np.abs(python[:, :7]) >= np.array(SATURATING_LIMITS) - 1e-12))
