@@ -1,6 +1,7 @@
 """The `ilc-fmi` command: a thin layer over build and simulate."""
 
 import argparse
+import contextlib
 import logging
 import os
 import sys
@@ -185,7 +186,6 @@ def _analyze(args):
 
     from .analysis.analyze import analyze, as_json, plot, table
     from .overrides import parse_overrides
-    from .simulate import default_results_folder
 
     echo = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr))
     if args.robust:
@@ -193,10 +193,24 @@ def _analyze(args):
     archive = _archive(args.scenario, args.build_dir, echo=echo)
     route = args.route or "both"
     routes = ("model", "measured") if route == "both" else (route,)
-    analysis = analyze(archive, parse_overrides(args.set), model=args.model, routes=routes, echo=echo)
-    path = plot(analysis, args.out or default_results_folder(archive))
+    with _analysis_folder(args, archive) as folder:
+        analysis = analyze(archive, parse_overrides(args.set), model=args.model, routes=routes, echo=echo)
+        path = plot(analysis, folder, archive)
     print(json.dumps(as_json(analysis), indent=1) if args.json else f"{table(analysis)}\nplot: {path}")
     return 0
+
+
+@contextlib.contextmanager
+def _analysis_folder(args, archive):
+    """The results folder that convergence_map.png goes into, taken as a run takes it (locked while the analysis
+    runs, checked, with its manifest); without --out the archive's own, as `simulate` would choose it."""
+    from .results import RunFolder
+    from .simulate import default_results_folder
+
+    with RunFolder(args.out or default_results_folder(archive)) as folder:
+        if args.out is None:
+            folder.refuse_other_archive(archive)
+        yield folder
 
 
 def _analyze_robust(args, echo):
@@ -205,15 +219,15 @@ def _analyze_robust(args, echo):
     from .analysis import robust
     from .analysis.analyze import plot
     from .overrides import parse_overrides
-    from .simulate import default_results_folder
 
     if args.model != "plant":
         raise UserError("--robust varies the plant: it runs the plant's model (--model plant)")
     if args.route == "measured":
         raise UserError("--robust runs the model route over the set; --route both adds the FMUs' for the worst plant")
     archive = _archive(args.scenario, args.build_dir, echo=echo)
-    found = robust.robust(archive, parse_overrides(args.set), measured_worst=args.route == "both", echo=echo)
-    path = plot(found["worst_analysis"], args.out or default_results_folder(archive))
+    with _analysis_folder(args, archive) as folder:
+        found = robust.robust(archive, parse_overrides(args.set), measured_worst=args.route == "both", echo=echo)
+        path = plot(found["worst_analysis"], folder, archive)
     print(json.dumps(robust.as_json(found), indent=1) if args.json else f"{robust.table(found)}\nplot: {path}")
     return 0
 

@@ -59,16 +59,19 @@ _BINARY = getattr(os, "O_BINARY", 0)
 
 class Folder:
     """A directory held open, and the regular files in it by name: read without following a link, replaced
-    atomically, deleted. `within` (a Folder) opens `path`'s last part inside it, not following a link."""
+    atomically, deleted. `within` (a Folder) opens `path`'s last part inside it, not following a link; without
+    `follow`, a link as `path`'s last part is not followed either."""
 
-    def __init__(self, path, within=None):
+    def __init__(self, path, within=None, follow=True):
         self.path = Path(path)
         self.fd = None
         if not _AT:
+            if not follow and self.path.is_symlink():
+                raise OSError(errno.ELOOP, "a symbolic link, not followed", str(self.path))
             return
         flags = os.O_RDONLY | getattr(os, "O_DIRECTORY", 0)
         if within is None:
-            self.fd = os.open(self.path, flags)
+            self.fd = os.open(self.path, flags | (0 if follow else _NOFOLLOW))
         else:
             self.fd = os.open(self.path.name, flags | _NOFOLLOW, dir_fd=within.fd)
 

@@ -2,10 +2,12 @@
 
 A folder is written by one run at a time: the run holds it open and locked from start to end, and
 every name goes through that open directory (`files.Folder`), so a folder renamed or replaced by a
-link while the run goes on cannot redirect anything, and no link inside it is followed.
+link while the run goes on cannot redirect anything. No link is followed, neither the folder itself
+(a link there is refused; its parents may be links) nor any inside it.
 
-A folder of a kind has the names its run writes (`patterns`), and a manifest, MANIFEST, of the
-files that runs of the kind wrote there. Taking a folder:
+A folder of a kind has the names its run writes (`names`: regular expressions that match exactly the
+names the run writes, `trial_007.npz` but not `trial_notes.npz`; see `exact` and `numbered`), and a
+manifest, MANIFEST, of the files that runs of the kind wrote there. Taking a folder:
 - the manifest must be one of ours and list only bare names of the kind: otherwise it is refused;
 - every entry with one of those names must be a regular file that the manifest lists: a user's
   file, a link, a directory or a FIFO with such a name makes the run refuse the folder;
@@ -18,7 +20,7 @@ the kind only; a user's other files stay as they are.
 import errno
 import json
 import os
-from fnmatch import fnmatchcase
+import re
 from pathlib import Path
 
 from .files import PART, Folder
@@ -35,6 +37,17 @@ def is_bare_name(name):
     return isinstance(name, str) and name not in ("", ".", "..") and not any(c in name for c in "/\\\0")
 
 
+def exact(name):
+    """The regular expression of the one name `name`."""
+    return re.escape(name)
+
+
+def numbered(prefix, width, suffix):
+    """The regular expression of the names f"{prefix}{k:0{width}d}{suffix}" for k >= 0, and of no other:
+    `numbered("trial_", 3, ".npz")` matches trial_007.npz and trial_1000.npz, not trial_07.npz or trial_0007.npz."""
+    return f"{re.escape(prefix)}(?:[0-9]{{{width}}}|[1-9][0-9]{{{width},}}){re.escape(suffix)}"
+
+
 class OwnedFolder:
     """A folder while one run writes it: locked, held open, with a manifest of what the run wrote.
 
@@ -42,9 +55,11 @@ class OwnedFolder:
     `within` (a files.Folder) opens the folder's last name inside that one, not following a link.
     """
 
-    def __init__(self, path, patterns, subfolders=(), within=None):
+    def __init__(self, path, names, subfolders=(), within=None):
         self.path = Path(path)
-        self.patterns, self.subfolders, self.within = tuple(patterns), tuple(subfolders), within
+        self.names = tuple(re.compile(name) for name in names)
+        self.subfolders = tuple(re.compile(name) for name in subfolders)
+        self.within = within
         self.folder = None
         self.manifest = None
         self.previous = None
@@ -52,7 +67,7 @@ class OwnedFolder:
 
     def owns(self, name):
         """Whether `name` is one that a run of this kind writes."""
-        return is_bare_name(name) and any(fnmatchcase(name, pattern) for pattern in self.patterns)
+        return is_bare_name(name) and any(pattern.fullmatch(name) for pattern in self.names)
 
     def __enter__(self):
         self.folder = self._open()
@@ -77,8 +92,10 @@ class OwnedFolder:
         try:
             if self.within is not None:
                 return self.within.mkdir(self.path.name)
+            if self.path.is_symlink():  # the folder itself: its parents may be links of the user's
+                raise OSError(errno.ELOOP, "a symbolic link")
             self.path.mkdir(parents=True, exist_ok=True)
-            return Folder(self.path)
+            return Folder(self.path, follow=False)
         except OSError as err:
             why = {errno.ELOOP: "a symbolic link, not followed", errno.ENOTDIR: "not a directory",
                    errno.EEXIST: "not a directory"}.get(err.errno, err.strerror)
@@ -115,7 +132,7 @@ class OwnedFolder:
                 if name not in owned and name != MANIFEST:
                     self._refuse(name, "not written by an ilc-fmi run, and a run would replace it; "
                                        "choose another --out (or move the file)")
-            elif any(fnmatchcase(name, pattern) for pattern in self.subfolders):
+            elif any(pattern.fullmatch(name) for pattern in self.subfolders):
                 if kind != "directory":
                     self._refuse(name, f"a {kind or 'file'} where ilc-fmi writes a folder; "
                                        "choose another --out (or move it)")

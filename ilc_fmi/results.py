@@ -6,6 +6,7 @@
     tau_ilc_001.npy ...    learning memory that trial k reads, written by trial k-1 (N x joints, N.m)
     floor.npz              the perfect-feedforward run, when the scenario asks for it (floor.csv with CSV)
     summary.json           per trial, per joint error statistics in degrees
+    convergence_map.png    what `ilc-fmi analyze` draws, when it is given this folder
     .ilc-fmi-run.json      the manifest: which scenario archive ran here and every file the run wrote
 
 Every file is written to a temporary name and renamed, so an interrupted run leaves only
@@ -27,7 +28,7 @@ import numpy as np
 
 from .files import read_regular_file
 from .owned_folder import MANIFEST as MANIFEST
-from .owned_folder import OwnedFolder, ResultsError
+from .owned_folder import OwnedFolder, ResultsError, exact, numbered
 from .report import PLOTS
 
 SIGNALS = ("q_d", "q", "qd", "e", "tau", "tau_id", "tau_fb", "tau_ilc")
@@ -35,6 +36,7 @@ SIGNALS = ("q_d", "q", "qd", "e", "tau", "tau_id", "tau_fb", "tau_ilc")
 # e = q_d - q gives back the very numbers the run computed; the two make up a third of a trial's bytes.
 MEASURED = ("q", "qd", "tau", "tau_id", "tau_fb", "tau_ilc")
 REFERENCE_SIGNALS = "reference.npz"
+ANALYSIS_PLOT = "convergence_map.png"
 
 
 def trial_name(trial, compact=True):
@@ -157,9 +159,10 @@ def error_statistics(e):
     }
 
 
-# what a run writes
-OUTPUT_PATTERNS = ("trial_*.csv", "trial_*.npz", REFERENCE_SIGNALS, "tau_ilc_*.npy", "floor.csv", "floor.npz",
-                   "summary.json") + PLOTS
+# what a run writes, and `analyze` beside it: exactly the names above, by the formats of trial_name and memory_name
+OUTPUT_NAMES = (numbered("trial_", 3, ".npz"), numbered("trial_", 3, ".csv"), numbered("tau_ilc_", 3, ".npy"),
+                *map(exact, (REFERENCE_SIGNALS, floor_name(True), floor_name(False), "summary.json", ANALYSIS_PLOT,
+                             *PLOTS)))
 MAX_JSON_BYTES = 64 << 20
 MAX_TRIAL_BYTES = 1 << 31
 
@@ -230,7 +233,7 @@ class RunFolder(OwnedFolder):
     """
 
     def __init__(self, out, within=None):
-        super().__init__(out, OUTPUT_PATTERNS, within=within)
+        super().__init__(out, OUTPUT_NAMES, within=within)
 
     @property
     def out(self):
@@ -239,3 +242,20 @@ class RunFolder(OwnedFolder):
     def start(self, archive, digest, keep_previous):
         """Begin this run's manifest; without `keep_previous`, first delete what the previous run wrote."""
         super().start(keep_previous, archive=str(Path(archive).resolve()), digest=digest)
+
+    def refuse_other_archive(self, archive):
+        """Refuse the folder where it holds the results of another archive file (for a folder not chosen by --out,
+        which is named after the archive's file)."""
+        if self.previous and self.previous.get("archive") != str(Path(archive).resolve()):
+            raise ResultsError(f"{self.path}: holds the results of {self.previous.get('archive')}; give this run "
+                               "another folder with --out, or remove that one")
+
+    def add(self, archive, name, write):
+        """Write `name` beside what the folder holds, deleting nothing: the manifest found goes on with `name` in
+        it, or one for `archive` begins."""
+        if self.previous:
+            fields = {key: value for key, value in self.previous.items() if key != "files"}
+        else:
+            fields = {"archive": str(Path(archive).resolve())}
+        super().start(True, **fields)
+        self.write(name, write)

@@ -262,9 +262,8 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
             raise results.ResultsError(f"{out}: the run being resumed {'writes' if kept else 'does not write'} "
                                        f"its trials' signals; resume it {'without' if kept else 'with'} "
                                        "--summary-only")
-    elif previous and not options.chosen and previous.get("archive") != str(archive.resolve()):
-        raise results.ResultsError(f"{out}: holds the results of {previous.get('archive')}; give this run "
-                                   "another folder with --out, or remove that one")
+    elif not options.chosen:
+        folder.refuse_other_archive(archive)
     folder.start(archive, digest, keep_previous=summary is not None)
     done = results.completed_trials(folder, summary)
     if done:

@@ -17,6 +17,7 @@ from ilc_fmi.analysis.analyze import analyze
 from ilc_fmi.analysis.analyze import plot as analyze_plot
 from ilc_fmi.cli import main
 from ilc_fmi.initial_state import joint_vector
+from ilc_fmi.results import MANIFEST, RunFolder
 from ilc_fmi.scenario import load_scenario
 
 ROW_KEYS = {"name": str, "differs": dict, "stable": bool, "monotonic": bool, "per_joint_max_gain": list,
@@ -79,7 +80,9 @@ def test_a_destabilising_delay_is_an_unstable_row_and_the_worst_without_a_traceb
     assert "measured" not in found["worst_analysis"]["routes"]
     assert "late" in robust.table(found) and "an unstable loop" in robust.table(found)
     json.dumps(robust.as_json(found))
-    assert analyze_plot(found["worst_analysis"], tmp_path).stat().st_size > 10_000
+    with RunFolder(tmp_path / "out") as folder:
+        assert analyze_plot(found["worst_analysis"], folder, archive).stat().st_size > 10_000
+    assert json.loads((tmp_path / "out" / MANIFEST).read_text())["files"] == ["convergence_map.png"]
 
 
 def test_the_cli_prints_the_set_as_json_and_exits_0(make_short_archive, tmp_path, capsys):

@@ -19,10 +19,12 @@ from scenario_builds import SHORT_SOURCE
 
 from ilc_fmi import master, results
 from ilc_fmi.cli import main
+from ilc_fmi.owned_folder import OwnedFolder
 from ilc_fmi.results import ResultsError, RunFolder
 from ilc_fmi.scenario_source import build_scenario
 from ilc_fmi.simulate import simulate
 from ilc_fmi.sweep import load_sweep, plan, run_sweep
+from ilc_fmi.sweep.driver import OUTPUTS, POINT_FOLDERS
 from ilc_fmi.sweep.table import read_table
 from ilc_fmi.zip_archive import write_zip
 
@@ -79,6 +81,46 @@ def test_a_planted_manifest_cannot_make_a_run_delete_a_users_files(archive, tmp_
     status = main(["simulate", str(archive), "--set", "trials.count=1", "--out", str(out)])
     one_line_error(capsys, status, f"{out / results.MANIFEST}: lists 'thesis.tex', not a file that ilc-fmi writes")
     assert contents(tmp_path) == before
+
+
+def test_a_planted_manifest_of_names_that_only_look_like_a_runs_deletes_nothing(archive, tmp_path, capsys):
+    """The names a run writes are exact (trial_007.npz, tau_ilc_003.npy), not globs: a user's
+    trial_design_notes.csv is none of them, whether a manifest lists it or not."""
+    out = tmp_path / "out"
+    out.mkdir()
+    users = {"trial_design_notes.csv": "the design", "tau_ilc_paper_fig.npy": "a figure",
+             "trial_07.npz": "not a run's", "trial_0007.csv": "nor this"}
+    for name, text in users.items():
+        (out / name).write_text(text)
+    for listed in (["trial_design_notes.csv"], ["summary.json", "tau_ilc_paper_fig.npy"]):
+        (out / results.MANIFEST).write_text(json.dumps({"archive": str(archive), "digest": "x", "files": listed}))
+        before = contents(tmp_path)
+        status = main(["simulate", str(archive), "--set", "trials.count=1", "--out", str(out), "--quiet"])
+        one_line_error(capsys, status, f"{out / results.MANIFEST}: lists '{listed[-1]}', not a file that ilc-fmi "
+                                       "writes")
+        assert contents(tmp_path) == before
+
+    # unlisted, the same files are not a run's either: the run goes on beside them, and so does the next one
+    (out / results.MANIFEST).unlink()
+    for _ in range(2):
+        assert main(["simulate", str(archive), "--set", "trials.count=1", "--out", str(out), "--quiet"]) == 0
+        assert {name: (out / name).read_text() for name in users} == users
+    listed = json.loads((out / results.MANIFEST).read_text())["files"]
+    assert "trial_000.npz" in listed and not set(users) & set(listed)
+
+
+def test_a_run_owns_exactly_the_names_it_writes():
+    owns = RunFolder("out").owns
+    for name in ("trial_000.npz", "trial_007.csv", "trial_1000.npz", "tau_ilc_001.npy", "tau_ilc_100000.npy",
+                 "floor.npz", "floor.csv", "reference.npz", "summary.json", "tracking.png", "convergence_map.png"):
+        assert owns(name), name
+    for name in ("trial_design_notes.csv", "tau_ilc_paper_fig.npy", "trial_07.npz", "trial_0007.npz", "trial_.csv",
+                 "trial_000.npz.bak", "trial_\u0661\u0662\u0663.npz", "summary_json", "floor.npy", "Trial_000.npz"):
+        assert not owns(name), name
+    sweep = OwnedFolder("out", OUTPUTS, subfolders=POINT_FOLDERS)
+    assert sweep.owns("points.csv") and not sweep.owns("points_csv") and not sweep.owns("point_0000")
+    assert [bool(p.fullmatch(n)) for p in sweep.subfolders for n in ("point_0000", "point_12345", "point_notes",
+                                                                       "point_000")] == [True, True, False, False]
 
 
 # --- 2. a point that comes back from a remote worker ------------------------------------------------------------
@@ -220,8 +262,78 @@ def test_a_results_folder_swapped_for_a_link_mid_run_cannot_redirect_the_run(arc
     assert results.trial_file(moved, 1).is_file() and results.memory_path(moved, 2).is_file()
     manifest = json.loads((moved / results.MANIFEST).read_text())
     assert {"trial_001.npz", "tau_ilc_002.npy", "tracking.png"} <= set(manifest["files"])
-    with RunFolder(out):  # the link's target is another folder, free to be taken by another run
-        pass
+    with pytest.raises(ResultsError, match="cannot write results here: a symbolic link, not followed"):
+        RunFolder(out).__enter__()  # the link left in its place is not a folder a run takes
+    assert list(elsewhere.iterdir()) == []
+
+
+# --- 9. `analyze` writes its plot as a run writes its files --------------------------------------------------------
+
+
+def test_analyze_adds_its_plot_to_a_runs_folder_and_its_manifest(archive, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["simulate", str(archive), "--set", "trials.count=1", "--out", str(out), "--quiet"]) == 0
+    before = json.loads((out / results.MANIFEST).read_text())
+    trials = contents(out)
+    assert main(["analyze", str(archive), "--route", "model", "--out", str(out)]) == 0
+    assert f"plot: {out / 'convergence_map.png'}" in capsys.readouterr().out
+    manifest = json.loads((out / results.MANIFEST).read_text())
+    assert manifest == dict(before, files=before["files"] + ["convergence_map.png"])
+    assert {k: v for k, v in contents(out).items() if k not in ("convergence_map.png", results.MANIFEST)} == \
+        {k: v for k, v in trials.items() if k != results.MANIFEST}
+    assert (out / "convergence_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".part")]
+    # a run that starts afresh deletes it with the rest of what the manifest lists
+    assert main(["simulate", str(archive), "--set", "trials.count=1", "--out", str(out), "--quiet"]) == 0
+    assert not (out / "convergence_map.png").exists()
+
+
+@pytest.mark.parametrize("plant", ["users_own", "linked_file", "linked_folder", "locked"])
+def test_analyze_replaces_no_users_file_writes_through_no_link_and_waits_for_no_run(archive, tmp_path, capsys,
+                                                                                     plant):
+    out, victim = tmp_path / "out", tmp_path / "victim"
+    victim.mkdir()
+    (victim / "victim.txt").write_text("the user's own")
+    if plant == "linked_folder":
+        out.symlink_to(victim)
+    else:
+        out.mkdir()
+    if plant == "users_own":
+        (out / "convergence_map.png").write_bytes(b"the user's own figure")
+    elif plant == "linked_file":
+        (out / "convergence_map.png").symlink_to(victim / "victim.txt")
+    expected = {"users_own": f"{out / 'convergence_map.png'}: not written by an ilc-fmi run",
+                "linked_file": f"{out / 'convergence_map.png'}: a symbolic link with the name of a file that ilc-fmi "
+                               "writes",
+                "linked_folder": f"{out}: cannot write results here: a symbolic link, not followed",
+                "locked": f"{out}: another ilc-fmi run is writing here"}[plant]
+    before = contents(tmp_path)
+    with RunFolder(tmp_path / "other") as other:  # a run in another folder does not stand in the way
+        if plant == "locked":
+            other.__exit__()
+            other = RunFolder(out).__enter__()  # as a run in another process holds it
+        status = main(["analyze", str(archive), "--route", "model", "--out", str(out)])
+        other.__exit__()
+    one_line_error(capsys, status, expected)
+    assert {k: v for k, v in contents(tmp_path).items() if not k.startswith("other")} == before
+
+
+def test_analyze_draws_through_no_link_planted_while_it_runs(archive, tmp_path, monkeypatch, capsys):
+    from ilc_fmi.analysis import analyze
+
+    out, victim = tmp_path / "out", tmp_path / "victim.txt"
+    victim.write_text("the user's own")
+    figures = analyze.analyze
+
+    def then_plant(*args, **kwargs):  # as another process would, once analyze has taken its folder
+        found = figures(*args, **kwargs)
+        (out / "convergence_map.png").symlink_to(victim)
+        return found
+
+    monkeypatch.setattr(analyze, "analyze", then_plant)
+    status = main(["analyze", str(archive), "--route", "model", "--json", "--out", str(out)])
+    one_line_error(capsys, status, f"{out / 'convergence_map.png'}: is a symbolic link, not a regular file")
+    assert victim.read_text() == "the user's own" and (out / "convergence_map.png").is_symlink()
 
 
 # --- 11. what a killed run leaves ----------------------------------------------------------------------------------

@@ -3,7 +3,9 @@
 Per route: per joint the largest |G_jj| = |Q (1 - gamma z^d T)|_jj over frequency, the largest singular value
 of the n x n map and its frequency, whether convergence is monotonic, the per-trial factor in the
 reference's own band, and the learning curve the map predicts for the repetitive torque the controller's
-model misses. `convergence_map.png` shows the gains against frequency with the line at 1.
+model misses. `convergence_map.png` shows the gains against frequency with the line at 1; it goes into a
+results folder by the rule of a run's (`results.RunFolder`): locked, in the manifest, never over a user's file
+or through a link, replaced atomically.
 """
 
 import tempfile
@@ -14,10 +16,10 @@ import numpy as np
 
 from ..arm.dynamics import dynamics_functions
 from ..controller.user_law import SHIPPED as SHIPPED_LAW
-from ..files import write_atomically
 from ..initial_state import nominal_parameter_vector, parameter_value, plant_parameter_vector
 from ..overrides import apply_overrides
 from ..reference_file import read_reference
+from ..results import ANALYSIS_PLOT
 from ..scenario import load_scenario
 from ..scenario_source import REFERENCE
 from ..ssp import ScenarioError
@@ -29,7 +31,6 @@ from .measured import TRIAL, UNQUANTISED, measured_responses
 MODELS = ("controller", "plant")
 ROUTES = ("model", "measured")
 EXCITATION_SEED = 24
-PLOT = "convergence_map.png"
 
 
 def _torque_mismatch(arm, reference, p_plant, p_nominal):
@@ -127,15 +128,14 @@ def table(analysis):
     return "\n".join(lines)
 
 
-def plot(analysis, out):
-    """convergence_map.png in `out`: |G_jj| per joint and the largest singular value against frequency."""
+def plot(analysis, folder, archive):
+    """convergence_map.png in `folder` (a results.RunFolder, taken): |G_jj| per joint and the largest singular value
+    against frequency. A folder without a manifest gets one naming `archive`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     routes = analysis["routes"]
     n = len(next(iter(routes.values()))["figures"]["per_joint_max_gain"])
     fig, axes = plt.subplots((n + 2) // 2, 2, figsize=(11, 11), sharex=True)
@@ -160,7 +160,8 @@ def plot(analysis, out):
         ax.set_xlabel("frequency (Hz)")
     fig.suptitle(f"{analysis['scenario']}: the trial-to-trial map (below 1: the error shrinks in every trial)")
     fig.tight_layout()
-    path = out / PLOT
-    write_atomically(path, lambda stream: fig.savefig(stream, format="png", dpi=110))
-    plt.close(fig)
-    return path
+    try:
+        folder.add(archive, ANALYSIS_PLOT, lambda stream: fig.savefig(stream, format="png", dpi=110))
+    finally:
+        plt.close(fig)
+    return folder.path / ANALYSIS_PLOT

@@ -4,7 +4,7 @@ The sweep's folder holds `points.csv` (see `table`), `sweep.json` (each point's 
 status and trial statistics: what `--resume` reads), one results folder per point
 (`point_0000/` ..., as `ilc-fmi simulate --out` writes it) and the plots (see `plots`). A sweep
 takes its folder as a run does (`owned_folder`): locked while it runs, with a manifest of the
-files it wrote, and refused where a file with one of its names is not its own or a `point_*`
+files it wrote, and refused where a file with one of its names is not its own or a `point_NNNN`
 entry is not a folder; a point that comes back from a remote worker is written into its folder
 by the same rule (`execute.unpack_point`), by one of WRITERS threads, and counts once it is there.
 Both files are rewritten as points finish (at most once a second, and less often where rewriting
@@ -28,7 +28,7 @@ from pathlib import Path
 
 from .. import results
 from ..eta import duration_text, time_left
-from ..owned_folder import OwnedFolder
+from ..owned_folder import OwnedFolder, exact, numbered
 from ..progress import PointsProgress
 from ..state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
 from .execute import engine_for, run_point, unpack_point
@@ -37,8 +37,9 @@ from .table import table_writer
 
 STATE = "sweep.json"
 TABLE = "points.csv"
-OUTPUTS = (STATE, TABLE) + PLOTS  # what a sweep writes into its folder, besides the points' folders
-POINT_FOLDERS = ("point_*",)
+# what a sweep writes into its folder, besides the points' folders (named as plan.Point.folder names them)
+OUTPUTS = tuple(map(exact, (STATE, TABLE) + PLOTS))
+POINT_FOLDERS = (numbered("point_", 4, ""),)
 # sweep.json and points.csv are rewritten whole (a few ms per hundred points): at most once a second,
 # and after the last point, so that a sweep of thousands of short points does not wait on them
 WRITE_INTERVAL = 1.0
