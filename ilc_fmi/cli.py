@@ -98,21 +98,31 @@ def _arm_show(args):
     return 0
 
 
+def _refuse_to_replace(out, force):
+    """A file the user names is replaced only with --force, and then only when it is a regular file
+    (files.write_atomically: a temporary file beside it renamed over it, never through a link)."""
+    if os.path.lexists(out) and not force:
+        raise UserError(f"{out}: exists; --force replaces it")
+
+
 def _arm_fmu(args):
     import shutil
 
     from .arm import load_arm
     from .build import arm_build_dir
+    from .files import write_atomically
     from .plant import build_plant_fmu
 
     arm = load_arm(args.arm)
     out = Path(args.out)
     if out.suffix != ".fmu":
         raise UserError(f"{out}: the FMU's file name must end in .fmu")
+    _refuse_to_replace(out, args.force)
     fmu = build_plant_fmu(arm_build_dir(args.build_dir, arm), fmi_version="3.0" if args.fmi == "3" else "2.0",
                           progress=lambda message: LOG.info(f"plant: {message}"), arm=arm)
     if out.resolve() != fmu.resolve():
-        shutil.copyfile(fmu, out)
+        with open(fmu, "rb") as built:
+            write_atomically(out, lambda f: shutil.copyfileobj(built, f))
     print(out)
     return 0
 
@@ -242,8 +252,7 @@ def _scenario_new(args):
     if out.suffix != ".toml" or not IDENTIFIER.fullmatch(out.stem):
         raise UserError(f"{out}: a scenario source is NAME.toml, NAME a letter, then letters, digits, _ or - "
                         "(it names the run)")
-    if out.exists() and not args.force:
-        raise UserError(f"{out}: exists; --force replaces it")
+    _refuse_to_replace(out, args.force)
     # a path to an arm file is written relative to the source, where the scenario's `arm =` is read from
     arm_entry = os.path.relpath(args.arm, out.parent) if Path(args.arm).suffix == ".toml" else None
     try:
@@ -306,8 +315,7 @@ def _arm_import(args):
     out = Path(args.out if args.out is not None else f"{args.name}.toml")
     if out.suffix != ".toml" or out.stem != args.name:
         raise UserError(f"{out}: an arm file is named after its arm: {args.name}.toml")
-    if os.path.lexists(out) and not args.force:
-        raise UserError(f"{out}: exists; --force replaces it")
+    _refuse_to_replace(out, args.force)
     try:
         chain = read_chain(args.urdf, base=args.base, tip=args.tip)
         text = arm_toml(chain, args.name)
@@ -402,11 +410,13 @@ def parser():
     arm_fmu = arm_sub.add_parser("fmu", parents=[common], help="build the plant FMU of an arm",
                                  description="Build the plant FMU of an arm (Model Exchange and Co-Simulation, a "
                                  "binary per platform this machine can build, the sources and the arm file "
-                                 "inside) and copy it to --out. Cached by content like `ilc-fmi build`: the same "
-                                 "arm file and toolchain give the same FMU at once.")
+                                 "inside) and copy it to --out (a new file, or with --force one that exists). "
+                                 "Cached by content like `ilc-fmi build`: the same arm file and toolchain give the "
+                                 "same FMU at once.")
     arm_fmu.add_argument("arm", help=arm_help)
     arm_fmu.add_argument("--out", required=True, help="where the FMU goes (a .fmu file)")
     arm_fmu.add_argument("--fmi", choices=("2", "3"), default="2", help="the FMI version (default: %(default)s)")
+    arm_fmu.add_argument("--force", action="store_true", help="replace --out if it exists (a regular file only)")
     arm_fmu.set_defaults(run=_arm_fmu)
     _add_arm_import(arm_sub)
 
@@ -547,7 +557,8 @@ def main(argv=None):
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (so that the exit's flush does not fail again)
         return 141
     except OSError as err:
-        print(_error_line(f"{err.filename or ''}: {err.strerror or err}"), file=sys.stderr)
+        problem = err.strerror or str(err)
+        print(_error_line(f"{err.filename}: {problem}" if err.filename else problem), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         again = " ".join(["ilc-fmi", *(argv if argv is not None else sys.argv[1:])])

@@ -230,6 +230,16 @@ def test_scenario_new_for_the_iiwa_learns(tmp_path, monkeypatch, capsys, full_bu
     assert summary["samples"] == 9665 and summary["range_deg"][1] > 1.0  # the 9.8 s lap, not a coarser one
 
 
+def test_scenario_new_calls_a_link_that_points_nowhere_an_existing_file(tmp_path, monkeypatch, capsys):
+    """A dangling link at --out exists as much as a file does: refused without --force, as arm fmu and
+    arm import refuse it, before any work is done; nothing is written where it points."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "x.toml").symlink_to(tmp_path / "elsewhere.toml")
+    assert cli.main(["scenario", "new", "--arm", "iiwa14", "--out", "x.toml"]) == 1
+    assert capsys.readouterr().err == "ilc-fmi: error: x.toml: exists; --force replaces it\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.toml"] and (tmp_path / "x.toml").is_symlink()
+
+
 @pytest.mark.parametrize("table, message", [
     ("direction = 2", r"\[reference\]\.direction: needs -1 or 1, has 2$"),
     ("semi_axis_x = 0.0", r"\[reference\]\.semi_axis_x: needs a length in m, above 0 and at most 1, has 0\.0$"),
