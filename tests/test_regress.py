@@ -152,6 +152,23 @@ def test_update_rewrites_the_reference_and_says_what_changed(plant_case, regress
     assert plant_case.reference_path.read_text() == original
 
 
+def test_update_writes_through_no_link(plant_case, regression_artifacts, tmp_path):
+    """The reference is written to a fresh temporary file beside it, not to a fixed `.tmp` name that a link
+    may hold, and a link in the reference's place is refused, not written through."""
+    victim = tmp_path / "victim.txt"
+    victim.write_text("the user's own")
+    path = plant_case.reference_path
+    path.with_name(path.name + ".tmp").symlink_to(victim)  # where the reference used to be written first
+    _edit_reference(plant_case, _shift("qd[2]", lambda qd: 1e-3 + 0 * qd))
+    assert "updated" in regress.update_case(plant_case, regression_artifacts)
+    assert victim.read_text() == "the user's own"
+    path.unlink()
+    path.symlink_to(victim)
+    with pytest.raises(OSError, match="is a symbolic link, not a regular file: not replaced"):
+        regress.update_case(plant_case, regression_artifacts)
+    assert victim.read_text() == "the user's own" and path.is_symlink()
+
+
 def test_fixture_fails_the_test_with_the_report(plant_case, fmu_regression):
     _edit_reference(plant_case, _shift("qd[5]", lambda qd: 1.0 + 0 * qd))
     with pytest.raises(pytest.fail.Exception, match=r"qd\[5\]: 20 of 151 samples outside"):

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import write_atomically
 from ..locations import REGRESSION_DIR
 from . import report
 from .cases import Case, CaseError, Tolerance, load_case
@@ -121,9 +122,7 @@ def update_case(case, artifacts=None):
     if old == text:
         return f"{case.name}: unchanged ({path})"
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    write_atomically(path, lambda f: f.write(text.encode()))  # never through a link
     size = f"{len(time)} samples, {len(result)} signals, {len(text) // 1024} KiB"
     if old is None:
         return f"{case.name}: new reference ({size}) {path}"
