@@ -296,7 +296,7 @@ def _arm_import(args):
         raise UserError(f"{out}: exists; --force replaces it")
     try:
         chain = read_chain(args.urdf, base=args.base, tip=args.tip)
-        text = arm_toml(chain, args.name)
+        text = arm_toml(chain, args.name, home_deg=_home_angles(args.home))
     except UrdfError as err:
         raise UserError(str(err)) from None
     for name, kind in chain.locked:
@@ -310,6 +310,16 @@ def _arm_import(args):
     count = f"{len(chain.joints)} joint{'s' if len(chain.joints) > 1 else ''}"
     LOG.info(f"{out}: {count} from link {chain.base} to link {chain.tip} of {args.urdf}")
     return 0
+
+
+def _home_angles(text):
+    """--home's comma-separated angles in degrees, or None."""
+    if text is None:
+        return None
+    try:
+        return [float(word) for word in text.split(",")]
+    except ValueError:
+        raise UserError(f"--home {text}: give one angle in degrees per joint, separated by commas") from None
 
 
 def _add_arm_import(arm_commands):
@@ -327,6 +337,9 @@ def _add_arm_import(arm_commands):
     command.add_argument("--base", help="the link the arm stands on (default: the URDF's root link)")
     command.add_argument("--tip", help="the link whose origin is the tool point (default: the one last link that "
                          "movable joints reach)")
+    command.add_argument("--home", metavar="Q1,Q2,...", help="the home posture, one angle in degrees per joint "
+                         "(default: the middle of each joint's limits, moved away from singularities; the rule is in "
+                         "ilc_fmi/arm/posture.py)")
     command.add_argument("--force", action="store_true", help="replace the arm file if it exists")
     command.set_defaults(run=_arm_import)
 

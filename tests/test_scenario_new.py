@@ -130,11 +130,14 @@ def test_the_ellipse_shrinks_until_the_velocity_fits_then_refuses():
     assert placement.task.semi_axis_x == pytest.approx(paper.semi_axis_x * E.SHRINK**2)
     assert placement.task.semi_axis_y == pytest.approx(paper.semi_axis_y * E.SHRINK**2)
     assert placement.velocity_share.max() <= E.VELOCITY_SHARE
-    with pytest.raises(E.PlacementError, match=r"^yaw_pitch_pitch: no ellipse fits, down to 9 x 5 mm: joint \d "
-                                               r"needs \d+% of qd_max \(at most 50%\)$"):
+    # refused from home and from the home rule's posture, each reason said, then what to try
+    with pytest.raises(E.PlacementError, match=r"^yaw_pitch_pitch: no ellipse fits from home, down to 9 x 5 mm: "
+                                               r"joint \d needs \d+% of qd_max \(at most 50%\); nor from the home "
+                                               r"rule's \(.*\) deg, down to 9 x 5 mm: joint \d needs \d+% of qd_max "
+                                               r"\(at most 50%\); try a home_deg in the arm file"):
         E.place_ellipse(replace(arm, qd_max=np.full(3, 0.05 * peak)))
-    with pytest.raises(E.PlacementError, match=r"^yaw_pitch_pitch: holding the home posture takes joint 2 \d+% of "
-                                               r"tau_max \(at most 70%\)$"):
+    with pytest.raises(E.PlacementError, match=r"^yaw_pitch_pitch: no ellipse fits from home, holding the posture "
+                                               r"takes joint 2 \d+% of tau_max \(at most 70%\); nor"):
         E.place_ellipse(replace(arm, tau_max=np.full(3, 1.0)))
 
 

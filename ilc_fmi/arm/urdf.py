@@ -28,6 +28,9 @@ import numpy as np
 from lxml import etree
 
 from ..files import read_regular_file
+from ..suggest import did_you_mean
+from . import posture
+from .description import Joint as InternalJoint
 
 MAX_BYTES = 64 * 1024 * 1024  # URDFs with every xacro expanded are a few hundred kB
 MAX_JOINTS = 12
@@ -36,6 +39,8 @@ KNOWN_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "plan
 NAME = re.compile(r"[a-z0-9_]+")
 PSD_TOLERANCE = 1e-12  # relative: a principal moment this far below 0 is CAD rounding
 TRIANGLE_TOLERANCE = 1e-9  # relative to the trace, as the arm file reader checks it
+DEGREE_DIGITS = 9  # decimals of the limits in degrees
+HOME_DIGITS = 6  # decimals of the home posture in degrees
 
 
 class UrdfError(ValueError):
@@ -288,7 +293,7 @@ class _Reader:
         base = base if base is not None else self.root
         for role, link in (("base", base), ("tip", tip)):
             if link is not None and link not in self.links:
-                self.fail(f"no link {link} (--{role})")
+                self.fail(f"no link {link} (--{role}){did_you_mean(link, list(self.links))}")
         tip = tip if tip is not None else self._default_tip(base)
         path = self._path(base, tip)
         movable = [j for j in path if j.type != "fixed"]
@@ -341,8 +346,8 @@ class _Reader:
                        *arm_joint.xyz, *arm_joint.rpy)
             if not all(math.isfinite(x) for x in numbers):
                 self.fail(f"{body}: placements or inertials too large to combine")
-            if arm_joint.inertial.mass <= 0.0:
-                self.fail(f"{body} have no mass (mass <= 0)")
+            if arm_joint.inertial.mass == 0.0:  # its inertia is 0 too: the mass matrix's check below
+                continue
             moments = np.linalg.eigvalsh(arm_joint.inertial.inertia)
             if moments[0] <= 0.0:
                 self.fail(f"{body}: inertia not positive definite (smallest principal moment {moments[0]:g} kg.m2)")
@@ -351,11 +356,28 @@ class _Reader:
                           "triangle inequality (no rigid body has them)")
         if not all(math.isfinite(x) for x in tool):
             self.fail(f"link {tip}: placement too large to combine")
+        self._check_mass_matrix(joints)
         order = list(self.joints).index  # the file's order, for the sources
         folded.sort(key=lambda j: order(j.name))
         locked.sort(key=lambda j: order(j.name))
         return Chain(self.file_name, self.robot_name, base, tip, joints, tool,
                      [j.name for j in folded], [(j.name, j.type) for j in locked])
+
+    def _check_mass_matrix(self, joints):
+        """Bodies without mass are dynamics only if the joint-space mass matrix stays positive definite: checked
+        at the middle of the limits and at posture.MASS_SAMPLES postures within them."""
+        if all(j.inertial.mass > 0.0 for j in joints):
+            return  # every body has a positive definite inertia: so has the mass matrix
+        q_min, q_max = limits(joints)
+        singular = posture.singular_joint(internal_joints(joints), [(j.inertial.mass, j.inertial.com,
+                                          j.inertial.inertia) for j in joints], np.zeros(len(joints)), q_min,
+                                          q_max, posture.home_band(q_min, q_max)[0])
+        if singular is not None:
+            k, q = singular
+            massless = ", ".join(j.links[0] for j in joints if j.inertial.mass == 0.0)
+            self.fail(f"joint {joints[k].name}: the joint-space mass matrix is singular at q = "
+                      f"({', '.join(f'{v:.3g}' for v in np.degrees(q))}) deg: no mass moves with this joint (links "
+                      f"without mass: {massless})")
 
     def _default_tip(self, base):
         """The last link reached by a movable joint below `base`, if they never branch."""
@@ -419,6 +441,17 @@ class _Reader:
         return arm
 
 
+def internal_joints(joints):
+    """The ArmJoints in the arm reader's internal form: the urdf convention's placement and axis as they are."""
+    return [InternalJoint(j.name, rpy_matrix(j.rpy), j.xyz, tuple(j.axis), 0.0) for j in joints]
+
+
+def limits(joints):
+    """(q_min, q_max) in rad of the ArmJoints, -inf and inf for continuous joints."""
+    return (np.array([-np.inf if j.lower is None else j.lower for j in joints]),
+            np.array([np.inf if j.upper is None else j.upper for j in joints]))
+
+
 def _rpy(rotation):
     """URDF rpy angles of a rotation matrix, the inverse of rpy_matrix. Roll comes from what pitch and yaw
     leave, so that it stays exact where yaw and roll turn about the same axis (pitch +-90 deg)."""
@@ -428,14 +461,42 @@ def _rpy(rotation):
     return np.array([math.atan2(rest[2, 1], rest[1, 1]), pitch, yaw])
 
 
-def arm_toml(chain, name):
-    """The arm description file (TOML text) of `chain`, named `name`."""
+def home_posture(chain, home_deg=None):
+    """(home in deg per joint, where it comes from): `home_deg` (--home) checked against the limits, else the
+    rule of ilc_fmi.arm.posture, rounded to HOME_DIGITS decimals of a degree."""
+    q_min, q_max = limits(chain.joints)
+    if home_deg is None:
+        joints = internal_joints(chain.joints)
+        home = posture.choose_home(lambda q: posture.tool_jacobian(joints, chain.tool, q), q_min, q_max)
+        return [round(math.degrees(v), HOME_DIGITS) + 0.0 for v in home], (
+            "the middle of each joint's limits (within +-180 deg), then moved within the middle half of its range "
+            "to the largest manipulability of the task Jacobian (ilc_fmi/arm/posture.py)")
+    if len(home_deg) != len(chain.joints):
+        raise UrdfError(f"--home: {len(home_deg)} angle(s) for the {len(chain.joints)} joints from link "
+                        f"{chain.base} to link {chain.tip}")
+    for joint, angle, lower, upper in zip(chain.joints, home_deg, q_min, q_max):
+        if not (math.isfinite(angle) and lower <= math.radians(angle) <= upper):
+            raise UrdfError(f"--home: joint {joint.name} at {angle:g} deg is outside its limits "
+                            f"[{math.degrees(lower):.6g}, {math.degrees(upper):.6g}] deg")
+    return [float(v) for v in home_deg], "given by --home"
+
+
+def _degrees(radians):
+    """A URDF angle in degrees, rounded to DEGREE_DIGITS decimals (the radians' last bits are not data)."""
+    return repr(round(math.degrees(radians), DEGREE_DIGITS) + 0.0)
+
+
+def arm_toml(chain, name, home_deg=None):
+    """The arm description file (TOML text) of `chain`, named `name`, its home posture `home_deg` (deg per
+    joint; None: the rule of ilc_fmi.arm.posture)."""
     if not NAME.fullmatch(name):
         raise UrdfError(f"arm name {name!r}: use lower-case letters, digits and _ only")
+    home, home_source = home_posture(chain, home_deg)
     of = chain.file_name + (f" (robot {chain.robot_name})" if chain.robot_name else "")
     no_velocity = [j.name for j in chain.joints if j.velocity is None]
     no_effort = [j.name for j in chain.joints if j.effort is None]
-    limits = f"{chain.file_name}: <limit> lower, upper (none for continuous joints), velocity and effort"
+    limits = (f"{chain.file_name}: <limit> lower, upper (none for continuous joints), velocity and effort; "
+              f"angles in degrees rounded to {DEGREE_DIGITS} decimals")
     if no_velocity:
         limits += f"; no velocity limit stated (0 or absent) for {', '.join(no_velocity)}"
     if no_effort:
@@ -456,6 +517,7 @@ def arm_toml(chain, name):
         "kinematics = " + _string(f"{of}: joint origins (xyz, rpy) and axes from link {chain.base} to link "
                                   f"{chain.tip}"),
         f"limits = {_string(limits)}",
+        f"home = {_string(f'home_deg: {home_source}')}",
         "drive = " + _string(f"{chain.file_name}: <dynamics> damping (damping) and friction (coulomb), 0 where "
                              "absent; armature: URDF has none, 0"),
         "",
@@ -465,18 +527,16 @@ def arm_toml(chain, name):
         f"xyz = {_vector(chain.tool)}",
         f"source = {_string(f'{chain.file_name}: the origin of link {chain.tip}')}",
     ]
-    for joint in chain.joints:
+    for joint, home_deg in zip(chain.joints, home):
         moves = _comment(f"moves link {', '.join(joint.links)}")
         lines += ["", "[[joints]]", f"name = {_string(joint.name)}  {moves}",
                   f"xyz = {_vector(joint.xyz)}", f"rpy = {_vector(joint.rpy)}", f"axis = {_vector(joint.axis)}"]
         if joint.type == "continuous":
             lines.append("continuous = true")
         else:
-            lines += [f"q_min_deg = {math.degrees(joint.lower)!r}", f"q_max_deg = {math.degrees(joint.upper)!r}"]
-            if not joint.lower <= 0.0 <= joint.upper:
-                middle = math.degrees((joint.lower + joint.upper) / 2)
-                lines.append(f"home_deg = {middle!r}  # 0 is outside the limits: the middle of the range")
-        lines.append(f"qd_max_deg_s = {math.degrees(joint.velocity)!r}" if joint.velocity is not None else
+            lines += [f"q_min_deg = {_degrees(joint.lower)}", f"q_max_deg = {_degrees(joint.upper)}"]
+        lines.append(f"home_deg = {home_deg!r}")
+        lines.append(f"qd_max_deg_s = {_degrees(joint.velocity)}" if joint.velocity is not None else
                      "# qd_max_deg_s = ?  # the URDF states no velocity limit: an arm file needs one")
         lines.append(f"tau_max = {joint.effort!r}" if joint.effort is not None else
                      "# tau_max = ?  # the URDF states no effort limit: an arm file needs one")

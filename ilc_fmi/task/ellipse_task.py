@@ -14,7 +14,12 @@ n >= 6 the 6-D task (tool point and the orientation it has at home); for n < 6 t
 orientation free. Per sample, warm-started from the last: one step in the null space of the task Jacobian
 towards the home posture (where the task leaves joints free: n > 6, or n < 6 with more joints than the tool
 point's motion needs, as a planar arm's), then damped least-squares Newton steps on the task until it is met
-to TASK_TOL.
+to TASK_TOL, or after max_iter steps to IK_ACCEPT (near a singularity damped least squares creeps: a miss of
+1e-10 m is no miss).
+
+Start posture: the arm's home; where no ellipse fits from there, the posture that the home rule of
+ilc_fmi.arm.posture gives within the arm's limits (the middle of each joint's limits moved to the largest
+manipulability), so that an arm whose home is stretched out or near a limit still gets a task.
 """
 
 from dataclasses import dataclass
@@ -22,6 +27,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..arm.posture import choose_home
 from ..reference import Ellipse, lowpass_derivative, tool_path
 from ..reference_file import Reference
 
@@ -32,6 +38,7 @@ SHRINK = 0.8  # per size tried
 TRIES = 12  # sizes tried: down to 0.8^11 = 9 % of the paper's
 SEARCH_STRIDE = 8  # the search checks sizes on every 8th sample; the chosen one is checked on all
 TASK_TOL = 1e-10  # m (and rad)
+IK_ACCEPT = 1e-8  # m (and rad): met, if TASK_TOL is not reached within max_iter steps
 DLS_DAMPING = 1e-6
 NULL_GAIN = 0.1
 RANK_TOL = 1e-10  # singular values of the task Jacobian below this (relative) span its null space
@@ -120,7 +127,11 @@ def solve_ik(arm, path, rotation_target, q_start, max_iter=50):
                 break
             q = q + J.T @ np.linalg.solve(J @ J.T + DLS_DAMPING**2 * np.eye(m), error)
         else:
-            raise IKError(f"the inverse kinematics misses the ellipse by {np.linalg.norm(error):.2g} at sample {k}")
+            if np.linalg.norm(error) >= IK_ACCEPT:
+                raise IKError(f"the inverse kinematics misses the ellipse at sample {k} of {len(path)} by "
+                              f"{1e3 * np.linalg.norm(error[:3]):.3g} mm" + (
+                                  f" and {np.degrees(np.linalg.norm(error[3:])):.3g} deg" if m == 6 else "")
+                              + " (out of reach or through a singularity)")
         q_traj[k] = q
     return q_traj
 
@@ -163,19 +174,37 @@ def limit_problem(arm, reference):
 
 
 def place_ellipse(arm):
-    """The largest of the sizes tried that fits the arm (see the module's rule); PlacementError if none does."""
+    """The largest of the sizes tried that fits the arm (see the module's rule), from home or else from the
+    home rule's posture; PlacementError, saying what failed from each and what to try, if none does."""
+    problems = []
+    starts = [("home", arm.home)]
+    ruled = choose_home(lambda q: np.array(arm.tool_jacobian(q)), arm.q_min, arm.q_max)
+    if not np.allclose(ruled, arm.home, rtol=0.0, atol=1e-9):
+        starts.append((f"the home rule's ({', '.join(f'{v:.4g}' for v in np.degrees(ruled))}) deg", ruled))
+    for start, q_start in starts:
+        try:
+            return _place_from(arm, q_start)
+        except PlacementError as err:
+            problems.append(f"from {start}, {err}")
+    raise PlacementError(f"{arm.name}: no ellipse fits {'; nor '.join(problems)}; try a home_deg in the arm file "
+                         f"at least {MARGIN_DEG:g} deg inside every limit, away from singularities (no joint "
+                         "stretched out), with the tool point off the base's z axis")
+
+
+def _place_from(arm, q_start):
+    """The placement from the start posture q_start (rad), or PlacementError saying why none fits."""
     paper = Ellipse()
-    home_deg = tuple(float(v) for v in np.degrees(arm.home))
-    at_home = np.degrees(np.minimum(arm.home - arm.q_min, arm.q_max - arm.home))
+    home_deg = tuple(float(v) for v in np.degrees(q_start))
+    at_home = np.degrees(np.minimum(q_start - arm.q_min, arm.q_max - q_start))
     if np.any(at_home < MARGIN_DEG):
         j = int(np.argmin(at_home))
-        raise PlacementError(f"{arm.name}: the home posture has joint {j + 1} {at_home[j]:.3g} deg from a position "
-                             f"limit, inside the margin of {MARGIN_DEG:g} deg")
-    holding = np.abs(np.array(arm.rnea(arm.home, np.zeros(arm.n), np.zeros(arm.n), arm.p)).ravel()) / arm.tau_max
+        raise PlacementError(f"joint {j + 1} is {at_home[j]:.3g} deg from a position limit, inside the margin of "
+                             f"{MARGIN_DEG:g} deg")
+    holding = np.abs(np.array(arm.rnea(q_start, np.zeros(arm.n), np.zeros(arm.n), arm.p)).ravel()) / arm.tau_max
     if np.any(holding > TORQUE_SHARE):  # no lap, however small, needs less than its start
         j = int(np.argmax(holding))
-        raise PlacementError(f"{arm.name}: holding the home posture takes joint {j + 1} {holding[j]:.0%} of tau_max "
-                             f"(at most {TORQUE_SHARE:.0%})")
+        raise PlacementError(f"holding the posture takes joint {j + 1} {holding[j]:.0%} of tau_max (at most "
+                             f"{TORQUE_SHARE:.0%})")
     problem = None
     for tried in range(1, TRIES + 1):
         scale = SHRINK ** (tried - 1)
@@ -190,5 +219,4 @@ def place_ellipse(arm):
             problem = str(err)
         if problem is None:
             return Placement(task, reference, *limit_figures(arm, reference), sizes_tried=tried)
-    raise PlacementError(f"{arm.name}: no ellipse fits, down to {1e3 * task.semi_axis_x:.0f} x "
-                         f"{1e3 * task.semi_axis_y:.0f} mm: {problem}")
+    raise PlacementError(f"down to {1e3 * task.semi_axis_x:.0f} x {1e3 * task.semi_axis_y:.0f} mm: {problem}")
