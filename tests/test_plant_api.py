@@ -422,17 +422,17 @@ def test_a_saved_state_is_checked_in_full_not_just_its_header(plant_instance, n_
 
 
 def test_a_saved_state_with_impossible_parameters_is_refused(plant_instance):
-    offset, good = _offset_of(plant_instance, "mass[3]", 2.0, 3.0, 8)
+    I_zz = _inertia(3)["I_zz[3]"]
+    offset, good = _offset_of(plant_instance, "I_zz[3]", I_zz, 1.001 * I_zz, 8)
     bad = bytearray(good)
     bad[offset:offset + 8] = struct.pack("<d", 0.0)
     messages = Messages()
     fmu = plant_instance("cs", callbacks=messages.callbacks)
     try:
-        assert "link 3: mass[3] = 0 kg must be positive" in error_message(
-            messages, lambda: fmu.deSerializeFMUstate(bytes(bad)))
+        assert "link 3: the inertia tensor" in error_message(messages, lambda: fmu.deSerializeFMUstate(bytes(bad)))
         bad[offset:offset + 8] = struct.pack("<d", float("nan"))
         fmu.reset()
-        assert "mass[3] is not finite" in error_message(messages, lambda: fmu.deSerializeFMUstate(bytes(bad)))
+        assert "I_zz[3] is not finite" in error_message(messages, lambda: fmu.deSerializeFMUstate(bytes(bad)))
     finally:
         fmu.freeInstance()
 
@@ -446,7 +446,8 @@ def _inertia(link, set_name="drake"):
 
 
 @pytest.mark.parametrize("changes, expected", [
-    ({"mass[2]": 0.0}, "link 2: mass[2] = 0 kg must be positive"),
+    # a link without mass may hold any positive semi-definite inertia (a lumped one), not this
+    ({"mass[2]": 0.0, "I_xy[2]": 10.0}, "link 2: mass[2] = 0 and the inertia tensor"),
     ({"I_xy[4]": 0.05}, "link 4: the inertia tensor (I_xx[4], I_yy[4], I_zz[4], I_xy[4], I_xz[4], I_yz[4])"),
     ({"I_zz[4]": 0.0}, "is not positive definite"),
     # principal moments 0.033, 0.0333, 0.07: positive definite, but 0.07 > 0.033 + 0.0333

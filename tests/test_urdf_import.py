@@ -90,9 +90,9 @@ def test_tool_point_is_the_tip_links_origin(tmp_path, relative, base, tip, count
 def test_limits_and_drive_come_from_the_urdf(tmp_path):
     _, arm = imported(tmp_path, robots_folder() / "xarm_description/urdf/xarm7.urdf")
     joint2 = arm["joints"][1]  # <limit effort="50" lower="-2.059" upper="2.0944" velocity="3.14"/>
-    assert joint2["q_min_deg"] == pytest.approx(math.degrees(-2.059), abs=1e-12)
-    assert joint2["q_max_deg"] == pytest.approx(math.degrees(2.0944), abs=1e-12)
-    assert joint2["qd_max_deg_s"] == pytest.approx(math.degrees(3.14), abs=1e-12)
+    assert joint2["q_min_deg"] == pytest.approx(math.degrees(-2.059), abs=5e-10)  # rounded to 1e-9 deg
+    assert joint2["q_max_deg"] == pytest.approx(math.degrees(2.0944), abs=5e-10)  # rounded to 1e-9 deg
+    assert joint2["qd_max_deg_s"] == pytest.approx(math.degrees(3.14), abs=5e-10)  # rounded to 1e-9 deg
     assert (joint2["tau_max"], joint2["damping"], joint2["coulomb"], joint2["armature"]) == (50.0, 10.0, 1.0, 0.0)
     assert arm["inertial_sets"]["urdf"]["source"].startswith("xarm7.urdf (robot UF_ROBOT): <inertial> of each link")
     _, pendulum = imported(tmp_path, robots_folder() / "double_pendulum_description/urdf/"
@@ -133,8 +133,8 @@ def test_a_chain_of_12_joints_is_imported_and_13_are_refused(tmp_path):
     ("branch.urdf", None, r"branch\.urdf: the chain branches at link torso \(to left, right\): choose the tip "
                           r"link with --tip"),
     ("bad_inertia.urdf", None, r"bad_inertia\.urdf: link lower <inertial>: inertia not positive semi-definite"),
-    ("massless.urdf", None, r"massless\.urdf: link lower \(moved by joint elbow\) and the links fixed to it have "
-                            r"no mass"),
+    ("massless.urdf", None, r"massless\.urdf: joint elbow: the joint-space mass matrix is singular at q = "
+                            r"\(.*\) deg: no mass moves with this joint \(links without mass: lower\)"),
     ("point_mass.urdf", None, r"point_mass\.urdf: link lower \(moved by joint elbow\) and the links fixed to it: "
                               r"inertia not positive definite \(smallest principal moment 0 kg\.m2\)"),
     ("revolute_without_range.urdf", None, r"revolute_without_range\.urdf: joint shoulder \(revolute\): <limit> "
@@ -283,3 +283,66 @@ def test_the_arm_reader_loads_imported_files_with_pinocchios_dynamics(tmp_path, 
     print(f"{relative} tip {chain.tip}, the reader's CasADi model: largest differences "
           + ", ".join(f"{k} {e:.1e}" for k, e in worst.items()))
     assert max(worst.values()) < TOLERANCE, worst
+
+
+def test_a_massless_link_is_imported_where_the_mass_matrix_stays_positive_definite(tmp_path):
+    from ilc_fmi.arm import ArmError, load_arm
+
+    chain, arm = imported(tmp_path, HERE / "massless_middle.urdf")  # elbow's link has no mass, but it carries the hand
+    assert arm["inertial_sets"]["urdf"]["links"][1]["mass"] == 0.0
+    loaded = load_arm(tmp_path / "arm.toml")  # the arm reader accepts it too, and its mass matrix is definite
+    assert loaded.inertial_sets["urdf"][1].mass == 0.0
+    # the same link at the tip moves nothing: refused by the arm reader as by the import, naming the joint
+    text = (tmp_path / "arm.toml").read_text()
+    links = text[text.index("links = ["):]
+    lifeless = text.replace(links, links.replace("mass = 1.0", "mass = 0.0", 2).replace(
+        "inertia = [0.01, 0.01, 0.01, 0.0, 0.0, 0.0]", "inertia = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"))
+    (tmp_path / "lifeless.toml").write_text(lifeless)
+    with pytest.raises(ArmError, match=r"lifeless\.toml: inertial_sets\.urdf: the joint-space mass matrix is "
+                                              r"singular at q = \(.*\) deg: nothing with mass or inertia moves with "
+                                              r"joint \d \((shoulder|elbow|wrist)\)$"):
+        load_arm(tmp_path / "lifeless.toml")
+
+
+def test_a_mistyped_tip_or_base_gets_a_suggestion():
+    baxter = robots_folder() / "baxter_description/urdf/baxter.urdf"
+    with pytest.raises(UrdfError, match=r"baxter\.urdf: no link right_hand \(--tip\); did you mean right_hand_link"):
+        read_chain(baxter, tip="right_hand")
+    with pytest.raises(UrdfError, match=r"no link torsoo \(--base\); did you mean torso"):
+        read_chain(baxter, base="torsoo", tip="right_hand_link")
+
+
+@pytest.mark.parametrize("relative", ["ur_description/urdf/ur3_robot.urdf", "xarm_description/urdf/xarm7.urdf"])
+def test_limits_are_rounded_and_home_is_inside_them_off_singularities(tmp_path, relative):
+    from ilc_fmi.arm import load_arm
+    from ilc_fmi.arm.posture import manipulability, tool_jacobian
+
+    chain, raw = imported(tmp_path, robots_folder() / relative)
+    text = (tmp_path / "arm.toml").read_text()
+    degrees = re.findall(r"^(?:q_min_deg|q_max_deg|qd_max_deg_s) = (\S+)$", text, re.M)
+    assert degrees and all(len(v.partition(".")[2]) <= 9 for v in degrees), degrees
+    assert "-360.0000000000237" not in text
+    arm = load_arm(tmp_path / "arm.toml")
+    span = np.minimum(arm.q_max, np.pi) - np.maximum(arm.q_min, -np.pi)
+    assert np.all(arm.home - np.maximum(arm.q_min, -np.pi) >= span / 4 - 1e-6)
+    assert np.all(np.minimum(arm.q_max, np.pi) - arm.home >= span / 4 - 1e-6)
+    # far better conditioned than all zeros (the UR3 stretched out, singular)
+    zeros = manipulability(tool_jacobian(arm.joints, arm.tool, np.zeros(arm.n)))
+    assert manipulability(tool_jacobian(arm.joints, arm.tool, arm.home)) > 10 * zeros + 1e-6
+
+
+def test_home_is_taken_from_the_command_line_and_checked(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    urdf = str(robots_folder() / "ur_description/urdf/ur3_robot.urdf")
+    assert cli.main(["arm", "import", urdf, "--name", "ur3", "--home", "10,-80,70,-80,-90,5"]) == 0
+    assert re.findall(r"^home_deg = (\S+)$", Path("ur3.toml").read_text(), re.M) == \
+        ["10.0", "-80.0", "70.0", "-80.0", "-90.0", "5.0"]
+    assert cli.main(["arm", "import", urdf, "--name", "ur3", "--home", "10,-80", "--force"]) == 1
+    assert cli.main(["arm", "import", urdf, "--name", "ur3", "--home", "10,-80,70,-80,-90,x", "--force"]) == 1
+    assert cli.main(["arm", "import", urdf, "--name", "ur3", "--home", "400,-80,70,-80,-90,5", "--force"]) == 1
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert errors[0].endswith("--home: 2 angle(s) for the 6 joints from link world to link wrist_3_link")
+    assert errors[1].endswith("--home 10,-80,70,-80,-90,x: give one angle in degrees per joint, separated by commas")
+    assert re.search(r"--home: joint shoulder_pan_joint at 400 deg is outside its limits \[-360, 360\] deg$",
+                     errors[2])
+    assert len(errors) == 3

@@ -159,16 +159,27 @@ static int positive(double a[3][3], double eps, int definite) {
 
 /* A rigid body's mass is positive and its inertia about the centre of mass I is positive definite, with
    principal moments that satisfy the triangle inequality. The latter holds exactly when
-   S = tr(I)/2 E - I (the body's second moment of mass) is positive semi-definite. */
+   S = tr(I)/2 E - I (the body's second moment of mass) is positive semi-definite. A link without mass (a
+   frame, or a lumped inertia) may have any positive semi-definite I; whether the arm's mass matrix stays
+   positive definite the arm file's reader checks. */
 static ModelStatus check_link(const ModelData *m, int i, char *msg) {
     const double mass = m->p[P_MASS + i];
     double I[3][3], S[3][3];
     int r, c;
-    if (!(mass > 0.0)) {
-        snprintf(msg, MODEL_MESSAGE_SIZE, "link %d: mass[%d] = %g kg must be positive", i + 1, i + 1, mass);
+    if (!(mass >= 0.0)) {
+        snprintf(msg, MODEL_MESSAGE_SIZE, "link %d: mass[%d] = %g kg must not be negative", i + 1, i + 1, mass);
         return MODEL_ERROR;
     }
     link_inertia(m, i, I);
+    if (mass == 0.0) {
+        if (positive(I, 1e-12 * (I[0][0] + I[1][1] + I[2][2]), 0)) return MODEL_OK;
+        snprintf(msg, MODEL_MESSAGE_SIZE,
+                 "link %d: mass[%d] = 0 and the inertia tensor (I_xx[%d], I_yy[%d], I_zz[%d], I_xy[%d], I_xz[%d], "
+                 "I_yz[%d]) = (%g, %g, %g, %g, %g, %g) kg.m2 is not positive semi-definite",
+                 i + 1, i + 1, i + 1, i + 1, i + 1, i + 1, i + 1, i + 1, I[0][0], I[1][1], I[2][2], I[0][1], I[0][2],
+                 I[1][2]);
+        return MODEL_ERROR;
+    }
     if (!positive(I, 0.0, 1)) {
         snprintf(msg, MODEL_MESSAGE_SIZE,
                  "link %d: the inertia tensor (I_xx[%d], I_yy[%d], I_zz[%d], I_xy[%d], I_xz[%d], I_yz[%d]) = "

@@ -179,10 +179,16 @@ def _standard_dh_placements(joints, afters):
                           for joint, (rotation, origin) in zip(joints[1:], afters[:-1])]
 
 
-def _inertia(check, values, field):
+def _inertia(check, values, field, massless=False):
+    """A rigid body's inertia: positive definite, within the triangle inequality; a link without mass (a
+    frame, or a lumped inertia as the Robotics Toolbox's Puma 560 link 1) any positive semi-definite one."""
     xx, yy, zz, xy, xz, yz = values
     inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
     eigenvalues = np.linalg.eigvalsh(inertia)
+    if massless:
+        if eigenvalues[0] < -1e-12 * max(eigenvalues[-1], 0.0):
+            check.fail(field, f"must be positive semi-definite, has eigenvalues {eigenvalues.tolist()}")
+        return inertia
     if eigenvalues[0] <= 0:
         check.fail(field, f"must be positive definite, has eigenvalues {eigenvalues.tolist()}")
     a, b, c = eigenvalues
@@ -208,10 +214,10 @@ def _inertial_sets(check, raw, n, frames):
         for i, link in enumerate(links):
             field = f"{where}.links[{i + 1}]"
             check.keys(link, {"mass", "com", "inertia"}, field)
-            mass = check.number(link, "mass", f"{field}.mass", positive=True)
+            mass = check.number(link, "mass", f"{field}.mass", nonnegative=True)
             com = check.vector(link, "com", f"{field}.com")
             inertia = _inertia(check, check.vector(link, "inertia", f"{field}.inertia", length=6),
-                               f"{field}.inertia")
+                               f"{field}.inertia", massless=mass == 0.0)
             if frames is not None:  # standard DH: from standard frame i into link i's internal frame
                 rotation, origin = frames[i]
                 com, inertia = rotation @ com + origin, rotation @ inertia @ rotation.T
@@ -251,6 +257,22 @@ def _limits(check, raws, n):
     )
 
 
+def _check_mass_matrix(check, set_name, links, joints, limits):
+    """With links without mass, the joint-space mass matrix (armature included) must stay positive definite:
+    checked at home and at posture.MASS_SAMPLES postures within the limits."""
+    if all(link.mass > 0.0 for link in links):
+        return  # every link a rigid body with a positive definite inertia: so is the mass matrix
+    from .posture import singular_joint
+
+    singular = singular_joint(joints, [(link.mass, link.com, link.inertia) for link in links], limits["armature"],
+                              limits["q_min"], limits["q_max"], limits["home"])
+    if singular is not None:
+        k, q = singular
+        check.fail(f"inertial_sets.{set_name}", f"the joint-space mass matrix is singular at q = "
+                   f"({', '.join(f'{v:.3g}' for v in np.degrees(q))}) deg: nothing with mass or inertia moves with "
+                   f"joint {k + 1} ({joints[k].name})")
+
+
 def check_arm(path, spec: dict, data: bytes) -> Arm:
     """The arm that the parsed file `spec` (from `path`, whose bytes are `data`) describes, checked."""
     check = _Checker(path)
@@ -287,10 +309,13 @@ def check_arm(path, spec: dict, data: bytes) -> Arm:
     if len(set(names)) != n:
         check.fail("joints", f"joint names must differ, has {names}")
     inertial_sets, set_sources = _inertial_sets(check, spec.get("inertial_sets"), n, frames)
+    limits = _limits(check, raws, n)
+    for set_name, links in inertial_sets.items():
+        _check_mass_matrix(check, set_name, links, joints, limits)
     return Arm(
         name=name, title=check.text(spec, "title", "title", default=name), convention=convention, path=Path(path),
         data=data, digest=hashlib.sha256(data).hexdigest(), joints=tuple(joints), tool=tool_xyz,
         gravity=check.number(spec, "gravity", "gravity", default=9.81, positive=True),
-        inertial_sets=inertial_sets, sources=set_sources, block_sources=block_sources, **_limits(check, raws, n),
+        inertial_sets=inertial_sets, sources=set_sources, block_sources=block_sources, **limits,
     )
 
