@@ -256,3 +256,54 @@ def test_a_bad_reference_table_is_refused_on_one_line(tmp_path, table, message):
         build_task_reference(source, tmp_path / "build", load_arm("iiwa14"), echo=lambda line: None)
     assert "\n" not in str(err.value)
 
+
+
+def test_the_ik_accepts_a_miss_of_nanometres_and_refuses_one_in_millimetres():
+    arm = yaw_pitch_pitch()
+    p0, rotation = (np.array(v) for v in arm.tool_pose(arm.home))
+    p0 = p0.ravel()
+    # one Newton step allowed: it starts 5 nm from the target, below E.IK_ACCEPT, so the sample is met
+    near = E.solve_ik(arm, [p0 + [5e-9, 0.0, 0.0]], rotation, arm.home, max_iter=1)
+    assert np.linalg.norm(np.array(arm.tool_pose(near[0])[0]).ravel() - p0 - [5e-9, 0.0, 0.0]) < 5e-9
+    with pytest.raises(E.IKError, match=r"^the inverse kinematics misses the ellipse at sample 0 of 1 by "
+                                        r"0\.0005 mm \(out of reach or through a singularity\)$"):
+        E.solve_ik(arm, [p0 + [5e-7, 0.0, 0.0]], rotation, arm.home, max_iter=1)
+    with pytest.raises(E.IKError, match=r"misses the ellipse at sample 0 of 1 by [\d.]+e\+0\d mm"):
+        E.solve_ik(arm, [p0 + [10.0, 0.0, 0.0]], rotation, arm.home)  # 10 m away: out of reach
+
+
+def _import(tmp_path, relative, name, *home):
+    from urdf_arm_model import robots_folder
+
+    urdf = str(robots_folder() / relative)
+    assert cli.main(["arm", "import", urdf, "--name", name, *(["--home", ",".join(home)] if home else [])]) == 0
+    return tmp_path / f"{name}.toml"
+
+
+def test_scenario_new_starts_from_the_home_rule_where_home_does_not_fit(tmp_path, monkeypatch):
+    """An xArm 7 with home at all zeros (joint 4 11 deg from its limit): the lap starts from the home rule's
+    posture instead, and the scenario says so."""
+    monkeypatch.chdir(tmp_path)
+    _import(tmp_path, "xarm_description/urdf/xarm7.urdf", "xarm7", *["0"] * 7)
+    assert cli.main(["scenario", "new", "--arm", "./xarm7.toml", "--out", "x.toml"]) == 0
+    text = Path("x.toml").read_text()
+    spec = parse_toml(text, "x.toml", ValueError)
+    assert spec["reference"]["start_posture_deg"] != [0.0] * 7
+    assert "from the posture of the home rule of ilc_fmi/arm/posture.py, as no ellipse fits from home, down to" \
+        in " ".join(line.lstrip("# ") for line in text.splitlines())
+
+
+def test_an_imported_ur3_gets_a_scenario_that_runs(tmp_path, monkeypatch, build_dir):
+    """Imported with the home rule's posture (all zeros is stretched out and singular), `scenario new` places
+    the ellipse from home and its first trial tracks it."""
+    monkeypatch.chdir(tmp_path)
+    _import(tmp_path, "ur_description/urdf/ur3_robot.urdf", "ur3")
+    assert cli.main(["scenario", "new", "--arm", "./ur3.toml", "--out", "ur3_lap.toml"]) == 0
+    spec = parse_toml(Path("ur3_lap.toml").read_text(), "ur3_lap.toml", ValueError)
+    home = [j["home_deg"] for j in parse_toml(Path("ur3.toml").read_text(), "ur3.toml", ValueError)["joints"]]
+    assert spec["reference"]["start_posture_deg"] == pytest.approx(home, abs=1e-9)
+    assert cli.main(["simulate", "ur3_lap.toml", "--trials", "1", "--build-dir", str(build_dir), "--out", "run",
+                     "--quiet", "--summary-only"]) == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["samples"] == 9665 and len(summary["trials"]) == 1
+    assert 0.0 < summary["trials"][0]["rms_all_deg"] < 5.0  # tracked by PD feedback alone (1.2 deg measured)

@@ -22,7 +22,7 @@ ilc_fmi.arm.posture gives within the arm's limits (the middle of each joint's li
 manipulability), so that an arm whose home is stretched out or near a limit still gets a task.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -74,6 +74,7 @@ class Placement:
     velocity_share: np.ndarray  # (n,) peak |qd_d| / qd_max
     torque_share: np.ndarray  # (n,) peak |tau| / tau_max
     sizes_tried: int
+    start: str = "the arm's home posture"  # where the lap starts, and why there
 
 
 def task_dimension(n):
@@ -183,9 +184,14 @@ def place_ellipse(arm):
         starts.append((f"the home rule's ({', '.join(f'{v:.4g}' for v in np.degrees(ruled))}) deg", ruled))
     for start, q_start in starts:
         try:
-            return _place_from(arm, q_start)
+            placement = _place_from(arm, q_start)
         except PlacementError as err:
             problems.append(f"from {start}, {err}")
+            continue
+        if problems:
+            return replace(placement, start=f"the posture of the home rule of ilc_fmi/arm/posture.py, as no ellipse "
+                                            f"fits {problems[0]}")
+        return placement
     raise PlacementError(f"{arm.name}: no ellipse fits {'; nor '.join(problems)}; try a home_deg in the arm file "
                          f"at least {MARGIN_DEG:g} deg inside every limit, away from singularities (no joint "
                          "stretched out), with the tool point off the base's z axis")

@@ -90,7 +90,7 @@ def scenario_text(arm, name, placement=None, arm_entry=None):
         "",
         "[reference]",
         *_comment(f"A lap of the tool point in 9.8 s (9665 samples) with the paper's timing law "
-                  f"(ilc_fmi.reference), from the arm's home posture, in the horizontal plane through the tool "
+                  f"(ilc_fmi.reference), from {placement.start}, in the horizontal plane through the tool "
                   f"point there; semi_axis_x is radial (along the horizontal from the base's z axis to the tool "
                   f"point), semi_axis_y lateral. Placed by shrinking the paper's 105 x 55 mm by {SHRINK:g} until "
                   f"every joint stays {MARGIN_DEG:g} deg inside its limits, within {VELOCITY_SHARE:.0%} of qd_max "
