@@ -150,6 +150,48 @@ links = [
         load_arm(path)
 
 
+def _massless(links, armature="0.05"):
+    head = GOOD.split("[inertial_sets.nominal]")[0].replace("armature = 0.05", f"armature = {armature}")
+    return head + f"""[inertial_sets.nominal]
+source = "massless links"
+frame = "standard DH"
+links = [
+  {links[0]},
+  {links[1]},
+]
+"""
+
+
+def test_a_link_without_mass_is_accepted_where_the_mass_matrix_stays_positive_definite(tmp_path):
+    from ilc_fmi.arm.posture import mass_matrix
+
+    path = tmp_path / "two_link.toml"
+    # link 1 as the Robotics Toolbox's Puma 560 link 1: mass 0, a lumped inertia about one axis (no rigid body)
+    lumped = "{ mass = 0.0, com = [0.0, 0.0, 0.0], inertia = [0.0, 0.35, 0.0, 0.0, 0.0, 0.0] }"
+    body = "{ mass = 1.5, com = [-0.12, 0.0, 0.01], inertia = [0.005, 0.009, 0.011, 0.0, 0.0, 0.0] }"
+    path.write_text(_massless([lumped, body]))
+    arm = load_arm(path)
+    p = parameter_vector(arm, armature=arm.armature)
+    crba = dynamics_functions(arm)["crba"]
+    links = [(link.mass, link.com, link.inertia) for link in arm.inertial_sets["nominal"]]
+    for q in ([0.3, -0.7], [2.0, 1.1]):  # our CasADi model and the numpy one of the check agree
+        M = np.array(crba(q, p))
+        assert np.abs(M - mass_matrix(arm.joints, links, arm.armature, q)).max() < 1e-12
+    # link 2 without mass and inertia: only its armature moves with joint 2
+    nothing = "{ mass = 0.0, com = [0.0, 0.0, 0.0], inertia = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] }"
+    path.write_text(_massless([body, nothing]))
+    assert load_arm(path).inertial_sets["nominal"][1].mass == 0.0
+    path.write_text(_massless([body, nothing], armature="0.0"))
+    with pytest.raises(ArmError, match=r"two_link\.toml: inertial_sets\.nominal: the joint-space mass matrix is "
+                                       r"singular at q = \(20, 40\) deg: nothing with mass or inertia moves with "
+                                       r"joint 2 \(j2\)$"):
+        load_arm(path)
+    negative = "{ mass = 0.0, com = [0.0, 0.0, 0.0], inertia = [0.1, 0.1, 0.1, 0.2, 0.0, 0.0] }"
+    path.write_text(_massless([body, negative]))
+    with pytest.raises(ArmError, match=r"links\[2\]\.inertia: must be positive semi-definite"):
+        load_arm(path)
+
+
 def test_joint_and_link_counts_are_checked(tmp_path):
     path = tmp_path / "two_link.toml"
     path.write_text(GOOD.replace("links = [\n", "links = [\n  { mass = 1.0, com = [0.0, 0.0, 0.0], "

@@ -481,3 +481,15 @@ def test_the_published_inertial_sets_pass_the_physical_checks(plant_instance, se
         run(fmu, 5)
     finally:
         close(fmu)
+
+
+def test_a_link_without_mass_passes_the_physical_checks(plant_instance):
+    """Mass 0 with a positive semi-definite inertia (a frame, or a lumped inertia as the Robotics Toolbox's Puma
+    560 link 1) is what the arm file reader accepts; the plant accepts it too and steps."""
+    for changes in ({"mass[3]": 0.0}, {"mass[3]": 0.0, "I_xx[3]": 0.0, "I_yy[3]": 0.0, "I_xy[3]": 0.0,
+                                       "I_xz[3]": 0.0, "I_yz[3]": 0.0}):
+        fmu = plant_instance("cs", changes)
+        try:
+            assert np.isfinite(run(fmu, 5)).all()
+        finally:
+            close(fmu)
