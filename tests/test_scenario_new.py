@@ -272,11 +272,13 @@ def test_the_ik_accepts_a_miss_of_nanometres_and_refuses_one_in_millimetres():
         E.solve_ik(arm, [p0 + [10.0, 0.0, 0.0]], rotation, arm.home)  # 10 m away: out of reach
 
 
-def _import(tmp_path, relative, name, *home):
+def _import(tmp_path, relative, name, *options):
     from urdf_arm_model import robots_folder
 
     urdf = str(robots_folder() / relative)
-    assert cli.main(["arm", "import", urdf, "--name", name, *(["--home", ",".join(home)] if home else [])]) == 0
+    home = [o for o in options if o != "--force"]
+    assert cli.main(["arm", "import", urdf, "--name", name, *(["--home", ",".join(home)] if home else []),
+                     *(["--force"] if "--force" in options else [])]) == 0
     return tmp_path / f"{name}.toml"
 
 
@@ -291,6 +293,14 @@ def test_scenario_new_starts_from_the_home_rule_where_home_does_not_fit(tmp_path
     assert spec["reference"]["start_posture_deg"] != [0.0] * 7
     assert "from the posture of the home rule of ilc_fmi/arm/posture.py, as no ellipse fits from home, down to" \
         in " ".join(line.lstrip("# ") for line in text.splitlines())
+    # imported with the rule's home, the lap starts there, at the paper's size
+    _import(tmp_path, "xarm_description/urdf/xarm7.urdf", "xarm7", "--force")
+    assert cli.main(["scenario", "new", "--arm", "./xarm7.toml", "--out", "x.toml", "--force"]) == 0
+    spec = parse_toml(Path("x.toml").read_text(), "x.toml", ValueError)
+    home = [j["home_deg"] for j in parse_toml(Path("xarm7.toml").read_text(), "xarm7.toml", ValueError)["joints"]]
+    assert spec["reference"]["start_posture_deg"] == pytest.approx(home, abs=1e-9)
+    comments = " ".join(line.lstrip("# ") for line in Path("x.toml").read_text().splitlines())
+    assert "from the arm's home posture," in comments
 
 
 def test_an_imported_ur3_gets_a_scenario_that_runs(tmp_path, monkeypatch, build_dir):
