@@ -315,7 +315,8 @@ def test_a_mistyped_tip_or_base_gets_a_suggestion():
 @pytest.mark.parametrize("relative", ["ur_description/urdf/ur3_robot.urdf", "xarm_description/urdf/xarm7.urdf"])
 def test_limits_are_rounded_and_home_is_inside_them_off_singularities(tmp_path, relative):
     from ilc_fmi.arm import load_arm
-    from ilc_fmi.arm.posture import manipulability, tool_jacobian
+    from ilc_fmi.arm.posture import choose_home, manipulability, tool_jacobian
+    from ilc_fmi.task.arm_view import arm_view
 
     chain, raw = imported(tmp_path, robots_folder() / relative)
     text = (tmp_path / "arm.toml").read_text()
@@ -326,9 +327,15 @@ def test_limits_are_rounded_and_home_is_inside_them_off_singularities(tmp_path, 
     span = np.minimum(arm.q_max, np.pi) - np.maximum(arm.q_min, -np.pi)
     assert np.all(arm.home - np.maximum(arm.q_min, -np.pi) >= span / 4 - 1e-6)
     assert np.all(np.minimum(arm.q_max, np.pi) - arm.home >= span / 4 - 1e-6)
-    # far better conditioned than all zeros (the UR3 stretched out, singular)
-    zeros = manipulability(tool_jacobian(arm.joints, arm.tool, np.zeros(arm.n)))
-    assert manipulability(tool_jacobian(arm.joints, arm.tool, arm.home)) > 10 * zeros + 1e-6
+    # off every singularity, where all zeros is singular (the UR3 stretched out, its wrist straight)
+    sigma = lambda q: np.linalg.svd(tool_jacobian(arm.joints, arm.tool, q), compute_uv=False)  # noqa: E731
+    assert sigma(np.zeros(arm.n)).min() < 1e-12 and sigma(arm.home).min() > 0.02
+    assert manipulability(tool_jacobian(arm.joints, arm.tool, arm.home)) > \
+        manipulability(tool_jacobian(arm.joints, arm.tool, np.zeros(arm.n)))
+    # `scenario new` applies the same rule on the arm's CasADi Jacobian and finds the same posture
+    view = arm_view(tmp_path / "arm.toml")
+    ruled = choose_home(lambda q: np.array(view.tool_jacobian(q)), arm.q_min, arm.q_max)
+    assert np.degrees(ruled) == pytest.approx(np.degrees(arm.home), abs=1e-6)
 
 
 def test_home_is_taken_from_the_command_line_and_checked(tmp_path, capsys, monkeypatch):

@@ -5,16 +5,19 @@ joint-space mass matrix.
 Home rule (`choose_home`): every joint starts at the middle of its limits (limits beyond +-180 deg and
 continuous joints read as +-180 deg); then, base to tip and twice over, each joint is moved to whichever of
 HOME_CANDIDATES evenly spaced angles across the middle half of that range gives the largest manipulability,
-the product of the singular values of the task Jacobian (the tool point and its orientation, 6 rows, for 6
-joints or more; the tool point alone otherwise), keeping its angle unless another is better by more than
-1e-9 relative. So home is at least a quarter of each joint's range from its limits, away from singularities,
-and the same for the same arm.
+the product of sqrt(sigma^2 + SINGULAR_FLOOR^2) over the singular values sigma of the task Jacobian (the tool
+point and its orientation, 6 rows, for 6 joints or more; the tool point alone otherwise), keeping its angle
+unless another is better by more than 1e-9 relative. The floor lets a posture singular in several ways (an
+arm stretched out with its wrist straight) rank the single-joint moves that undo one of them. So home is at
+least a quarter of each joint's range from its limits, away from singularities, and the same for the same
+arm.
 """
 
 import numpy as np
 
 HOME_CANDIDATES = 9
 HOME_PASSES = 2
+SINGULAR_FLOOR = 1e-3  # m or rad
 MASS_SAMPLES = 8  # postures besides home at which the mass matrix is checked
 MASS_SEED = 0
 MASS_TOLERANCE = 1e-10  # smallest eigenvalue of M, relative to its largest, at or below which M is singular
@@ -54,8 +57,9 @@ def tool_jacobian(joints, tool, q):
 
 
 def manipulability(J):
-    """The product of the singular values of the task rows of the tool Jacobian J (see the module's rule)."""
-    return float(np.prod(np.linalg.svd(J[:6 if J.shape[1] >= 6 else 3], compute_uv=False)))
+    """The module's measure of the task rows of the tool Jacobian J: the product of sqrt(sigma^2 + floor^2)."""
+    sigma = np.linalg.svd(J[:6 if J.shape[1] >= 6 else 3], compute_uv=False)
+    return float(np.prod(np.sqrt(sigma**2 + SINGULAR_FLOOR**2)))
 
 
 def home_band(q_min, q_max):
