@@ -57,6 +57,13 @@ def _build(args):
     return 1 if failed else 0
 
 
+def _trusted_laws(args):
+    """The modules of user's laws this command may run: --allow-law's and ILC_FMI_TRUSTED_LAWS's, checked."""
+    from .law_trust import trusted_modules
+
+    return trusted_modules(args.allow_law)
+
+
 def _archive(argument, build_dir, echo):
     """The .ssp archive that the command line's SCENARIO names, packed from its .toml source when there
     is one (cached: only when the source or the FMUs changed)."""
@@ -139,10 +146,11 @@ def _simulate(args):
         raise UserError(f"--trials {args.trials}: needs at least 1 trial")
     overrides = parse_overrides(args.set)
     echo = (lambda line: None) if args.quiet else print
+    trusted_laws = _trusted_laws(args)
     archive = _archive(args.scenario, args.build_dir, echo=LOG.info)
     summary = simulate(archive, out=args.out, trials=args.trials, resume=args.resume, echo=echo, warn=LOG.warning,
                        progress=Progress(quiet=args.quiet), overrides=overrides, compact=not args.csv,
-                       signals=not args.summary_only)
+                       signals=not args.summary_only, trusted_laws=trusted_laws)
     return DIVERGED if args.fail_on_divergence and summary.get("diverging") else 0
 
 
@@ -160,13 +168,14 @@ def _sweep(args):
         dask_config = read_settings(args.dask_config)
     from .catalog import find_sweep
 
+    trusted_laws = _trusted_laws(args)
     sweep = load_sweep(find_sweep(args.sweep))
     # the cluster starts in the background while the build is checked and the points are planned
     with engine_for(args.workers, args.scheduler, dask_config) as engine:
         archive = _archive(sweep.scenario_argument(), args.build_dir, echo=LOG.info)
-        points = plan(sweep, archive)
+        points = plan(sweep, archive, trusted_laws)
         records = run_sweep(sweep, points, archive, out=args.out, resume=args.resume, keep_signals=args.keep_signals,
-                            engine=engine)
+                            engine=engine, trusted_laws=trusted_laws)
     if any(r["status"] == "failed" for r in records):
         return 1
     return DIVERGED if args.fail_on_divergence and any(r["status"] == "diverged" for r in records) else 0
@@ -190,10 +199,12 @@ def _analyze(args):
     echo = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr))
     if args.robust:
         return _analyze_robust(args, echo)
+    trusted_laws = _trusted_laws(args)
     archive = _archive(args.scenario, args.build_dir, echo=echo)
     route = args.route or "both"
     routes = ("model", "measured") if route == "both" else (route,)
-    analysis = analyze(archive, parse_overrides(args.set), model=args.model, routes=routes, echo=echo)
+    analysis = analyze(archive, parse_overrides(args.set), model=args.model, routes=routes, echo=echo,
+                       trusted_laws=trusted_laws)
     path = plot(analysis, args.out or default_results_folder(archive))
     print(json.dumps(as_json(analysis), indent=1) if args.json else f"{table(analysis)}\nplot: {path}")
     return 0
@@ -355,6 +366,11 @@ def parser():
     build.add_argument("scenarios", nargs="*", help="scenario sources to pack (default: scenarios/*.toml)")
     build.set_defaults(run=_build)
 
+    trust = argparse.ArgumentParser(add_help=False)
+    trust.add_argument("--allow-law", action="append", default=[], metavar="MODULE",
+                       help="run a user's law (controller.law = \"MODULE:Class\", or one in a module below MODULE): "
+                       "importing it runs its code, so a scenario's own law is refused unless you trust it here "
+                       "or in ILC_FMI_TRUSTED_LAWS (comma-separated modules); repeat for more")
     scenario_help = ("a scenario: an archive (scenarios/ellipse.ssp), a source (mine.toml, packed first), or a "
                      "name (ellipse: ./ellipse.toml or .ssp if there, else the shipped one)")
     set_help = ("set a value over the scenario's, checked like the archive's: plant.NAME, controller.NAME "
@@ -411,7 +427,7 @@ def parser():
     show.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help=set_help)
     show.set_defaults(run=_show)
 
-    simulate = sub.add_parser("simulate", parents=[common], help="run the learning trials of a scenario",
+    simulate = sub.add_parser("simulate", parents=[common, trust], help="run the learning trials of a scenario",
                               description="Run the trials of an SSP scenario with the fmpy master: trial 0 "
                               "without learning (the paper's Case I), then each trial learns from the last. "
                               "Prints the convergence table (and Table III beside the paper's, for the paper's "
@@ -438,7 +454,8 @@ def parser():
                           help=f"exit with status {DIVERGED} when the run looks divergent (see above)")
     simulate.set_defaults(run=_simulate)
 
-    sweep = sub.add_parser("sweep", parents=[common], help="run a scenario over a grid or a random sample of values",
+    sweep = sub.add_parser("sweep", parents=[common, trust],
+                           help="run a scenario over a grid or a random sample of values",
                            description="Run every point of a sweep file (a base scenario and axes over the names "
                            "ilc-fmi show lists: grids, ranges, zipped axes, random samples), each point a full "
                            "run as ilc-fmi simulate --set would do it, in a folder of its own; write points.csv "
@@ -470,7 +487,7 @@ def parser():
                             "each asks; ilc-fmi sweep NAME runs one.")
     sweeps.set_defaults(run=_sweeps)
 
-    analyze = sub.add_parser("analyze", parents=[common], help="the trial-to-trial map: does learning converge, "
+    analyze = sub.add_parser("analyze", parents=[common, trust], help="the trial-to-trial map: does learning converge, "
                              "and how fast", description="The trial-to-trial map Q (1 - gamma z^d T) of a "
                              "scenario's loop, by two routes: the model (the plant's, or the controller's nominal one, "
                              "linearised along the reference with CasADi, closed with the PD, the delays and the "

@@ -19,6 +19,7 @@ from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import parse_memory
 from .initial_state import at_rest, joint_vector, parameter_value, trial_start
+from .law_trust import check_scenario_law
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
 from .progress import Progress
@@ -177,7 +178,7 @@ class Fresh:
 
 
 def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=None, overrides=None, warn=None,
-             compact=True, plots=True, signals=True, loads=None):
+             compact=True, plots=True, signals=True, loads=None, trusted_laws=()):
     """Run a scenario's trials; return the summary. Results go to `out` (default results/<archive name>).
 
     `overrides` ({name: text}, as `--set` takes them) are set over the archive's values; `warn`
@@ -187,7 +188,8 @@ def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=
     the figures are left out (a sweep's points: they cost more than a short run's trials); without
     `signals` neither the trials' and the floor's signals nor the figures drawn from them are written,
     only the summary and the learning memories. `loads` (default `Fresh()`) gives the loaded scenario, with
-    nothing set over its archive's values, its reference and its Master.
+    nothing set over its archive's values, its reference and its Master. A law that is not shipped runs only
+    when its module is in `trusted_laws` or ILC_FMI_TRUSTED_LAWS (`law_trust`).
     """
     archive = Path(archive)
     loads = loads or Fresh()
@@ -195,6 +197,7 @@ def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-") as work:
         scenario = loads.scenario(archive, work)
         applied = apply_overrides(scenario, overrides or {})
+        check_scenario_law(scenario, trusted_laws)
         reference_path = scenario.root / REFERENCE
         if not reference_path.is_file():
             raise ScenarioError(f"{archive}: no {REFERENCE} in the archive")

@@ -16,6 +16,7 @@ from ..arm.dynamics import dynamics_functions
 from ..controller.user_law import SHIPPED as SHIPPED_LAW
 from ..files import write_atomically
 from ..initial_state import nominal_parameter_vector, parameter_value, plant_parameter_vector
+from ..law_trust import check_scenario_law
 from ..overrides import apply_overrides
 from ..reference_file import read_reference
 from ..scenario import load_scenario
@@ -41,8 +42,9 @@ def _torque_mismatch(arm, reference, p_plant, p_nominal):
                     - rnea(*motion, np.tile(p_nominal[:, None], (1, n)))).T
 
 
-def analyze(archive, overrides=None, model="plant", routes=ROUTES, echo=lambda line: None):
-    """The figures of each route ({route: {...}}) and what they were computed from."""
+def analyze(archive, overrides=None, model="plant", routes=ROUTES, echo=lambda line: None, trusted_laws=()):
+    """The figures of each route ({route: {...}}) and what they were computed from; the measured route runs a
+    law that is not shipped only when its module is in `trusted_laws` or ILC_FMI_TRUSTED_LAWS (`law_trust`)."""
     from ..simulate import _check_time_grid
 
     if model not in MODELS:
@@ -58,6 +60,7 @@ def analyze(archive, overrides=None, model="plant", routes=ROUTES, echo=lambda l
                                     f"law = {law!r}; the measured route (--route measured) runs any law")
             echo(f"law = {law!r}: the model route knows the law {SHIPPED_LAW!r} only; measured route alone")
             routes = tuple(route for route in routes if route != "model")
+        check_scenario_law(scenario, trusted_laws)
         reference_path = scenario.root / REFERENCE
         reference = _check_time_grid(scenario, read_reference(reference_path, scenario.arm.n), archive)
         loop = scenario_loop(scenario, reference.dt, len(reference), TRIAL)

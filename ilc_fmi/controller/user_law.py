@@ -33,8 +33,9 @@ class LawError(ValueError):
 
 def _class(spec):
     module_name, colon, class_name = spec.partition(":")
-    if not colon or not module_name or not class_name.isidentifier():
-        raise LawError(f"law = {spec!r}: expected {SHIPPED!r} or \"package.module:Class\"")
+    absolute = all(part.isidentifier() for part in module_name.split("."))  # importlib refuses ".x" as no ImportError
+    if not colon or not absolute or not class_name.isidentifier():
+        raise LawError(f"law = {spec!r}: expected {SHIPPED!r} or \"package.module:Class\" (an absolute module name)")
     try:
         module = importlib.import_module(module_name)
     except ImportError as err:

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from .. import results
 from ..eta import duration_text, time_left
+from ..law_trust import trusted_modules
 from ..owned_folder import OwnedFolder
 from ..progress import PointsProgress
 from ..state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
@@ -56,7 +57,7 @@ def default_folder(sweep):
 
 
 def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, resume=False, echo=print,
-              task=run_point, plot=True, keep_signals=False, dask_config=None, engine=None):
+              task=run_point, plot=True, keep_signals=False, dask_config=None, engine=None, trusted_laws=()):
     """Run `points` (from `plan`) of `sweep` on `archive`; return the points' records in plan order.
 
     A point's folder holds its summary and learning memories, and with `keep_signals` its trials'
@@ -67,16 +68,19 @@ def run_sweep(sweep, points, archive, out=None, workers=None, scheduler=None, re
     `dask_config` ({"dotted.key": value}, see `dask_config`) applies to Dask while the sweep runs.
     `engine`: instead, where the points run (`execute.engine_for`), already entered by the caller, who
     may have started it before planning the points; it decides whether the points ship their files back.
+    `trusted_laws` and ILC_FMI_TRUSTED_LAWS here, not the workers' environment, say which user's laws the points
+    may run (`law_trust`).
     """
     out = Path(out) if out is not None else default_folder(sweep)
     with OwnedFolder(out, OUTPUTS, subfolders=POINT_FOLDERS) as owned:
         owned.start(keep_previous=resume, sweep=str(sweep.path), archive=Path(archive).name)
         where = engine_for(workers, scheduler, dask_config) if engine is None else contextlib.nullcontext(engine)
         with where as engine:
-            return _run(sweep, points, Path(archive), owned, engine, resume, echo, task, plot, keep_signals)
+            return _run(sweep, points, Path(archive), owned, engine, resume, echo, task, plot, keep_signals,
+                        trusted_modules(trusted_laws))
 
 
-def _run(sweep, points, archive, owned, engine, resume, echo, task, plot, keep_signals):
+def _run(sweep, points, archive, owned, engine, resume, echo, task, plot, keep_signals, trusted_laws):
     out = owned.path
     previous = _read_state(owned) if resume else {}
     records, jobs = [], []
@@ -101,7 +105,8 @@ def _run(sweep, points, archive, owned, engine, resume, echo, task, plot, keep_s
             continue
         records.append(record)
         continue_run = resume and same_run
-        jobs.append((point.folder, (shipped, str(folder), point.overrides, continue_run, ship_back, keep_signals)))
+        jobs.append((point.folder, (shipped, str(folder), point.overrides, continue_run, ship_back, keep_signals,
+                                    trusted_laws)))
     skipped = len(points) - len(jobs)
     state = {"sweep": str(sweep.path), "archive": archive.name, "axes": sweep.axis_names(),
              "random": bool(sweep.random_count), "points": records}

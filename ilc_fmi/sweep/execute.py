@@ -47,11 +47,11 @@ class _Quiet:
         return lambda fraction: None
 
 
-def run_point(archive, out, overrides, resume=False, ship_back=False, signals=False):
+def run_point(archive, out, overrides, resume=False, ship_back=False, signals=False, trusted_laws=()):
     """Run one point: `archive` is (file name, digest, bytes); results go to `out` (or, with `ship_back`,
     to a temporary folder whose files are returned as `files`, {name: bytes}): the summary and the learning
-    memories, and the trials' signals with `signals`. Returns the point's outcome; never raises for a run
-    that fails (that is the outcome)."""
+    memories, and the trials' signals with `signals`; `trusted_laws` are the modules of user's laws the sweep's
+    user trusts. Returns the point's outcome; never raises for a run that fails (that is the outcome)."""
     from ..simulate import simulate
 
     started, cpu = time.perf_counter(), time.process_time()
@@ -63,7 +63,7 @@ def run_point(archive, out, overrides, resume=False, ship_back=False, signals=Fa
         trials_before = here.trial_seconds()
         summary = simulate(here.archive, out=folder, resume=resume and not ship_back, echo=lambda line: None,
                            progress=_Quiet(), overrides=overrides, warn=lambda line: None, plots=False,
-                           signals=signals, loads=here)
+                           signals=signals, loads=here, trusted_laws=trusted_laws)
         if summary.get("diverging"):
             outcome.update(status="diverged", message=summary["diverging"])
     except Exception as err:  # noqa: BLE001  (a failed point is a result, and the sweep goes on)

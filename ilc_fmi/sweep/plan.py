@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..catalog import parameters_used
+from ..law_trust import check_scenario_law
 from ..overrides import apply_overrides
 from ..scenario import load_scenario
 from ..simulate import _run_digest
@@ -79,8 +80,9 @@ def _samples(axes, count, seed):
     return samples
 
 
-def plan(sweep, archive):
-    """The sweep's points on `archive`, each checked and with its digest; SweepError names the file and key."""
+def plan(sweep, archive, trusted_laws=()):
+    """The sweep's points on `archive`, each checked and with its digest; SweepError names the file and key. A
+    point's law that is not shipped needs its module in `trusted_laws` or ILC_FMI_TRUSTED_LAWS (`law_trust`)."""
     keys = {axis.name: f"{axis.kind}.{axis.name!r}" for axis in sweep.axes}
     keys.update({name: f"set.{name!r}" for name in sweep.fixed})
     fixed = {name: text(value) for name, value in sweep.fixed.items()}
@@ -106,6 +108,7 @@ def plan(sweep, archive):
                     overrides[name] = text(value)
             restore_state(scenario, pristine)
             applied = _apply(scenario, overrides, _keys_of(overrides, keys, bases), sweep.path)
+            check_scenario_law(scenario, trusted_laws, where=f"{sweep.path}: point {index} on {archive}")
             points.append(Point(index, values, overrides, _run_digest(scenario, applied),
                                 tuple(cell[name] for name in sweep.axis_names() if name in cell)))
     return points
