@@ -1,5 +1,6 @@
 """A user's law in the Python-backed controller (`law = "package.module:Class"`): the example of docs/fmus.md runs
-through the FMU and does what it says; what cannot be used is refused with one line naming the law."""
+through the FMU and does what it says, its module trusted (tests/test_law_trust.py: untrusted, it is refused); what
+cannot be used is refused with one line naming the law."""
 
 import shutil
 from pathlib import Path
@@ -54,7 +55,7 @@ def finished_trial(samples=20):
 
 def test_the_readme_law_runs_in_the_controller_fmu_and_learns_as_it_says(laws, make_short_archive, tmp_path):
     summary = simulate(make_short_archive(), out=tmp_path / "run", echo=lambda line: None, compact=True,
-                       plots=False, overrides={"controller.law": "readme_law:Forgetting"})
+                       plots=False, overrides={"controller.law": "readme_law:Forgetting"}, trusted_laws=("readme_law",))
     assert len(summary["trials"]) == 3
     _, signals = results.read_signals(results.trial_file(tmp_path / "run", 1, compact=True))
     shift = law.DEFAULT_LEARNING_SHIFT
@@ -65,6 +66,7 @@ def test_the_readme_law_runs_in_the_controller_fmu_and_learns_as_it_says(laws, m
 
 @pytest.mark.parametrize("spec, message", [
     ("readme_law", "expected 'pd' or \"package.module:Class\""),
+    (".readme_law:Forgetting", "(an absolute module name)"),
     ("no_such_module:Law", "cannot import no_such_module"),
     ("readme_law:Missing", "readme_law has no class Missing"),
     ("bad_laws:NoArguments", "NoArguments(gains, dt) cannot be called as documented"),
@@ -96,7 +98,7 @@ def test_the_learned_torque_stays_within_the_rating(laws):
 def test_the_command_stops_with_one_line_for_a_missing_module(laws, make_short_archive, tmp_path, capsys):
     archive = shutil.copy(make_short_archive(), tmp_path)  # no source beside it: run as it is
     assert main(["simulate", str(archive), "--out", str(tmp_path / "run"), "--quiet",
-                 "--set", "controller.law=no_such_module:Law"]) == 1
+                 "--set", "controller.law=no_such_module:Law", "--allow-law", "no_such_module"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "law = 'no_such_module:Law': cannot import no_such_module" in err[0], err
 
@@ -104,4 +106,4 @@ def test_the_command_stops_with_one_line_for_a_missing_module(laws, make_short_a
 def test_the_native_controller_says_it_has_the_shipped_laws_only(laws, native_archives, tmp_path):
     with pytest.raises(TrialFailed, match="has the laws pd and norm-optimal only; a user.s law needs the"):
         simulate(native_archives["ideal"], out=tmp_path, trials=1, echo=lambda line: None, plots=False,
-                 overrides={"controller.law": "readme_law:Forgetting"})
+                 overrides={"controller.law": "readme_law:Forgetting"}, trusted_laws=("readme_law",))
