@@ -1,9 +1,12 @@
-"""TOML files from outside (scenario sources, sweep files, regression cases), read bounded and total.
+"""TOML files from outside (scenario sources, sweep files, regression cases), read bounded and total; and the
+quoting of every string and key in the TOML files ilc-fmi writes (`toml_string`, `toml_key`).
 
 A file is read only when it is a regular file of at most `max_bytes`; it must be UTF-8 TOML whose
 tables and arrays nest at most MAX_DEPTH deep. Whatever is wrong ends in one exception of the
 caller's class with a one-line message that names the file.
 """
+
+import re
 
 from .files import read_regular_file
 
@@ -15,6 +18,9 @@ except ImportError:  # Python 3.10: the same parser, from PyPI
 # No ilc-fmi file nests deeper than a table of tables of a list; tomllib recurses once per level and
 # runs out of stack some hundred levels down, so the bound is far above use and far below that.
 MAX_DEPTH = 16
+BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+# TOML's short escapes; every other character below U+0020, and DEL, is written as \uXXXX
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
 
 
 def read_text(path, max_bytes, error):
@@ -58,3 +64,25 @@ def _depth(value):
         if level <= MAX_DEPTH:
             stack.extend((child, level + 1) for child in children)
     return deepest
+
+
+def toml_string(text):
+    """`text` as a TOML basic string ("..."), whatever it holds: quotes, backslashes and control characters
+    escaped, so that no text can end the string or start another line. ValueError for a lone surrogate,
+    which no TOML file can hold."""
+    quoted = []
+    for c in text:
+        if c in _ESCAPES:
+            quoted.append(_ESCAPES[c])
+        elif c < " " or c == "\x7f":
+            quoted.append(f"\\u{ord(c):04X}")
+        elif "\ud800" <= c <= "\udfff":
+            raise ValueError(f"{text!r}: a lone surrogate cannot be written as TOML")
+        else:
+            quoted.append(c)
+    return '"' + "".join(quoted) + '"'
+
+
+def toml_key(name):
+    """`name` as a TOML key: bare where TOML allows it (letters, digits, _ and -), else quoted."""
+    return name if BARE_KEY.fullmatch(name) else toml_string(name)

@@ -6,6 +6,7 @@ has a redundant joint in the plane), one with a vertical yaw joint and two pitch
 """
 
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -253,3 +254,35 @@ def test_a_bad_reference_table_is_refused_on_one_line(tmp_path, table, message):
         build_task_reference(source, tmp_path / "build", load_arm("iiwa14"), echo=lambda line: None)
     assert "\n" not in str(err.value)
 
+
+
+# An inertial set's name that, pasted into `inertial_set = "..."` and `nominal_set = "..."`, ends the string, adds
+# a [controller] law and opens a multi-line string that swallows the text up to the second paste.
+INJECTING_NAME = 'x"\n[controller]\nlaw = "venv.__main__:X"\nswallow = """'
+
+
+def test_the_written_source_holds_every_name_as_it_is(placed):
+    arm, placement = placed
+    hostile = replace(arm, name='arm "two"\n[x]', inertial_set=INJECTING_NAME)
+    entry = 'arms/odd "name"\\\n.toml'
+    spec = parse_toml(scenario_text(hostile, "mine", placement, arm_entry=entry), "mine.toml", ValueError)
+    assert spec["plant"]["inertial_set"] == INJECTING_NAME and spec["controller"]["nominal_set"] == INJECTING_NAME
+    assert "law" not in spec["controller"] and "swallow" not in spec["plant"] and spec["arm"] == entry
+    assert 'arm "two"\n[x]' in spec["description"] and set(spec) == {"name", "description", "arm", "reference",
+                                                                       "trials", "plant", "controller"}
+
+
+def test_an_arm_file_whose_set_name_would_inject_a_law_is_refused_naming_the_file(tmp_path, monkeypatch, capsys):
+    from ilc_fmi.locations import ARM_DIR
+
+    monkeypatch.chdir(tmp_path)
+    text = (ARM_DIR / "iiwa14.toml").read_text()
+    first = re.search(r"^\[inertial_sets\.(\w+)\]", text, re.M).group(1)
+    key = f"inertial_sets.{json.dumps(INJECTING_NAME)}"
+    (tmp_path / "evil.toml").write_text(text.replace(f"inertial_sets.{first}", key).replace(
+        'name = "iiwa14"', 'name = "evil"', 1))
+    assert cli.main(["scenario", "new", "--arm", "evil.toml", "--out", "mine.toml"]) == 1
+    assert cli.main(["arm", "show", "evil.toml"]) == 1
+    errors = capsys.readouterr().err.splitlines()
+    assert len(errors) == 2 and all("evil.toml: inertial_sets: a set's name is a letter or _" in e for e in errors)
+    assert not (tmp_path / "mine.toml").exists()

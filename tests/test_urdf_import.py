@@ -233,6 +233,20 @@ def test_names_with_any_character_stay_valid_toml(tmp_path):
     assert arm["inertial_sets"]["urdf"]["source"].startswith('names.urdf (robot r"#): ')
 
 
+def test_a_name_that_would_end_its_string_adds_no_table(tmp_path):
+    # a joint name and a robot name that, pasted unquoted, would end their string and add a [controller] law
+    text = '"\n[controller]\nlaw = "venv.__main__:X"\nswallow = """'
+    xml = text.replace('"', "&quot;").replace("\n", "&#10;")
+    path = tmp_path / "inject.urdf"
+    path.write_text(f'<robot name="{xml}"><link name="base"/><link name="arm"><inertial><mass value="1"/>'
+                    '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+                    f'<joint name="{xml}" type="continuous"><parent link="base"/><child link="arm"/></joint></robot>',
+                    encoding="utf-8")
+    _, arm = imported(tmp_path, path)
+    assert arm["joints"][0]["name"] == text and arm["title"] == f"{text}, imported from inject.urdf"
+    assert set(arm) == {"name", "title", "convention", "gravity", "sources", "tool", "joints", "inertial_sets"}
+
+
 def test_cli_says_which_limits_the_urdf_does_not_state(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "wheel.urdf").write_text(

@@ -22,6 +22,9 @@ _DH_KEYS = {"a", "alpha_deg", "d", "theta_offset_deg"}
 _URDF_KEYS = {"xyz", "rpy", "axis"}
 _JOINT_KEYS = {"name", "home_deg", "q_min_deg", "q_max_deg", "continuous", "qd_max_deg_s", "tau_max", "armature",
                "damping", "coulomb"}
+# An inertial set's name becomes a TOML key and value (`ilc-fmi scenario new`) and a --set value: identifier
+# characters only, so that it never needs quoting nor can break out of a file the tool writes.
+SET_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 class ArmError(ValueError):
@@ -197,6 +200,10 @@ def _inertial_sets(check, raw, n, frames):
         check.fail("inertial_sets", "needs at least one named set ([inertial_sets.NAME])")
     sets, sources = {}, {}
     for name, entry in raw.items():
+        if not SET_NAME.fullmatch(name):
+            shown = repr(name[:64]) + ("..." if len(name) > 64 else "")
+            check.fail("inertial_sets", f"a set's name is a letter or _, then letters, digits and _ (at most 64), "
+                       f"has {shown}")
         where = f"inertial_sets.{name}"
         check.keys(entry, {"source", "frame", "links"}, where)
         sources[name] = check.text(entry, "source", f"{where}.source")

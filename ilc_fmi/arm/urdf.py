@@ -18,7 +18,6 @@ Every problem ends in one UrdfError whose one-line message names the file and, w
 or the link.
 """
 
-import json
 import math
 import os
 import re
@@ -28,6 +27,7 @@ import numpy as np
 from lxml import etree
 
 from ..files import read_regular_file
+from ..toml_file import toml_string
 
 MAX_BYTES = 64 * 1024 * 1024  # URDFs with every xacro expanded are a few hundred kB
 MAX_JOINTS = 12
@@ -447,27 +447,27 @@ def arm_toml(chain, name):
     lines = [
         _comment(f"Imported from {chain.file_name} by `ilc-fmi arm import`: the chain from link {chain.base} to "
                  f"link {chain.tip}."),
-        f"name = {_string(name)}",
-        f"title = {_string(f'{chain.robot_name or name}, imported from {chain.file_name}')}",
+        f"name = {toml_string(name)}",
+        f"title = {toml_string(f'{chain.robot_name or name}, imported from {chain.file_name}')}",
         'convention = "urdf"',
         "gravity = 9.81  # along -z of the base link's frame",
         "",
         "[sources]",
-        "kinematics = " + _string(f"{of}: joint origins (xyz, rpy) and axes from link {chain.base} to link "
+        "kinematics = " + toml_string(f"{of}: joint origins (xyz, rpy) and axes from link {chain.base} to link "
                                   f"{chain.tip}"),
-        f"limits = {_string(limits)}",
-        "drive = " + _string(f"{chain.file_name}: <dynamics> damping (damping) and friction (coulomb), 0 where "
+        f"limits = {toml_string(limits)}",
+        "drive = " + toml_string(f"{chain.file_name}: <dynamics> damping (damping) and friction (coulomb), 0 where "
                              "absent; armature: URDF has none, 0"),
         "",
         "[tool]",
         _comment(f"the origin of the tip link {chain.tip}'s frame, in the frame of link "
                  f"{chain.joints[-1].links[0]} (the last moving link)"),
         f"xyz = {_vector(chain.tool)}",
-        f"source = {_string(f'{chain.file_name}: the origin of link {chain.tip}')}",
+        f"source = {toml_string(f'{chain.file_name}: the origin of link {chain.tip}')}",
     ]
     for joint in chain.joints:
         moves = _comment(f"moves link {', '.join(joint.links)}")
-        lines += ["", "[[joints]]", f"name = {_string(joint.name)}  {moves}",
+        lines += ["", "[[joints]]", f"name = {toml_string(joint.name)}  {moves}",
                   f"xyz = {_vector(joint.xyz)}", f"rpy = {_vector(joint.rpy)}", f"axis = {_vector(joint.axis)}"]
         if joint.type == "continuous":
             lines.append("continuous = true")
@@ -482,7 +482,7 @@ def arm_toml(chain, name):
                      "# tau_max = ?  # the URDF states no effort limit: an arm file needs one")
         lines += ["armature = 0.0  # URDF has no armature", f"damping = {joint.damping!r}",
                   f"coulomb = {joint.friction!r}"]
-    lines += ["", "[inertial_sets.urdf]", f"source = {_string(f'{of}: <inertial> of each link; {folded}{locked}')}",
+    lines += ["", "[inertial_sets.urdf]", f"source = {toml_string(f'{of}: <inertial> of each link; {folded}{locked}')}",
               'frame = "the URDF child link frame of each joint, inertial origins applied"', "links = ["]
     for joint in chain.joints:
         inertia = joint.inertial.inertia
@@ -501,7 +501,3 @@ def _comment(text):
     """A TOML comment of `text` on one line (names from the URDF may hold any character)."""
     return "# " + "".join(c if c.isprintable() else " " for c in text)
 
-
-def _string(text):
-    """A TOML basic string (JSON's escapes are TOML's; DEL must be escaped too)."""
-    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")

@@ -7,12 +7,12 @@ arm's default inertial set with every link's mass and inertia scaled by NOMINAL_
 kept), with the drive's armature and viscous damping; the Coulomb friction it does not know.
 """
 
-import json
 import textwrap
 
 import numpy as np
 
 from ..analysis.siso import joint_table
+from ..toml_file import toml_key, toml_string
 from .arm_view import INERTIA_NAMES
 from .ellipse_task import MARGIN_DEG, SHRINK, TORQUE_SHARE, VELOCITY_SHARE, place_ellipse, task_dimension
 from .gains import COMMUNICATION_DELAY, PHASE_MARGIN_DEG, ZETA, lap_gains
@@ -83,10 +83,10 @@ def scenario_text(arm, name, placement=None, arm_entry=None):
         *_comment(f"Written by `ilc-fmi scenario new --arm {arm.name}`: the paper's kind of task for this arm, "
                   "each number from a rule stated beside it (the rules: ilc_fmi/task). Trial 0 runs the "
                   "controller's model with PD feedback; each later trial learns (eq. 6) from the one before."),
-        f'name = "{name}"',
-        f'description = "The ellipse task placed for the {arm.name}: learning a 15 % model error through a '
-        'delayed PD loop."',
-        f"arm = {json.dumps(arm_entry or arm.name)}",
+        f"name = {toml_string(name)}",
+        "description = " + toml_string(f"The ellipse task placed for the {arm.name}: learning a 15 % model error "
+                                       "through a delayed PD loop."),
+        f"arm = {toml_string(arm_entry or arm.name)}",
         "",
         "[reference]",
         *_comment(f"A lap of the tool point in 9.8 s (9665 samples) with the paper's timing law "
@@ -112,7 +112,7 @@ def scenario_text(arm, name, placement=None, arm_entry=None):
         "[plant]",
         *_comment(f'The real arm: its default inertial set ("{arm.inertial_set}") with the drive data of its '
                   "description."),
-        f'inertial_set = "{arm.inertial_set}"',
+        f"inertial_set = {toml_string(arm.inertial_set)}",
         f"armature = {_vector(arm.armature)}   # kg.m2",
         f"damping = {_vector(arm.damping)}   # N.m.s/rad",
         *([f"coulomb = {_vector(arm.coulomb)}   # N.m, unknown to the controller"] if coulomb else []),
@@ -124,10 +124,10 @@ def scenario_text(arm, name, placement=None, arm_entry=None):
         *_comment(f"The model error to learn: the arm's own set with every link's mass and inertia "
                   f"x{NOMINAL_SCALE:g} (centres of mass kept), so gravity and inertia torques fall 15 % short; "
                   "the armature and damping it knows" + (", the Coulomb friction not." if coulomb else ".")),
-        f'nominal_set = "{arm.inertial_set}"',
-        *[f'"nominal.{key}" = {_vector(values)}' for key, values in scaled.items()],
-        f'"nominal.armature" = {_vector(arm.armature)}',
-        f'"nominal.damping" = {_vector(arm.damping)}',
+        f"nominal_set = {toml_string(arm.inertial_set)}",
+        *[f"{toml_key('nominal.' + key)} = {_vector(values)}" for key, values in scaled.items()],
+        f"{toml_key('nominal.armature')} = {_vector(arm.armature)}",
+        f"{toml_key('nominal.damping')} = {_vector(arm.damping)}",
         *_comment(f"PD (ilc_fmi/task/gains.py): per joint a double integrator of inertia D = diag M(home) of the "
                   f"real arm, armature included, = {_vector(D, 4)} kg.m2, with both poles at -omega_j: Kp = D "
                   f"omega_j^2, Kd = 2 zeta D omega_j, zeta {ZETA:g}. omega = {omega_j / np.sqrt(coupling):.2f} "
