@@ -13,7 +13,7 @@ from scenario_builds import SHORT_SOURCE
 
 from ilc_fmi.law_trust import ENVIRONMENT, check_law, trusted_modules
 from ilc_fmi.ssp import ScenarioError
-from ilc_fmi.sweep import load_sweep, plan
+from ilc_fmi.sweep import load_sweep, plan, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 # modules that do something when imported: print, open a browser, make a virtualenv, start IDLE, run tests
@@ -71,15 +71,41 @@ def test_analyze_and_sweep_refuse_it_too(make_short_archive, tmp_path):
         plan(load_sweep(sweep), pd_archive)
 
 
-def test_the_environment_opts_in_for_a_module_and_the_modules_below_it(make_short_archive, tmp_path):
-    # a law of the user's own, in a package below the trusted name: it runs and says so on standard error
-    package = tmp_path / "mylab"
+def write_mylab(folder):
+    """A package `mylab` in `folder` with a law of the user's own, mylab.laws:Same, that says when it is made."""
+    package = folder / "mylab"
     package.mkdir()
     (package / "__init__.py").write_text("")
     (package / "laws.py").write_text(
         "import sys\nclass Same:\n    def __init__(self, gains, dt):\n"
         "        print('mylab.laws loaded', file=sys.stderr)\n"
         "    def next_tau_ilc(self, trial):\n        return trial.tau_ilc\n")
+
+
+def test_a_sweep_hands_its_trust_to_the_points_it_runs(make_short_archive, tmp_path, monkeypatch):
+    monkeypatch.delenv(ENVIRONMENT, raising=False)
+    write_mylab(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    archive = make_short_archive()
+    path = tmp_path / "study.toml"
+    path.write_text(f'scenario = "{archive}"\ntrials = 1\n[set]\n"controller.law" = "mylab.laws:Same"\n'
+                    '[grid]\n"controller.gamma" = [0.5]\n')
+    sweep = load_sweep(path)
+    with pytest.raises(ScenarioError, match="is a user's law"):
+        plan(sweep, archive)
+    points = plan(sweep, archive, ("mylab",))
+    records = run_sweep(sweep, points, archive, out=tmp_path / "trusted", workers=0, echo=lambda line: None,
+                        plot=False, trusted_laws=("mylab",))
+    assert [r["status"] for r in records] == ["done"] and "mylab.laws" in sys.modules, records
+    # a point that reaches a worker without the sweep's trust is refused there too, before the import
+    records = run_sweep(sweep, points, archive, out=tmp_path / "untrusted", workers=0, echo=lambda line: None,
+                        plot=False)
+    assert records[0]["status"] == "failed" and "law = 'mylab.laws:Same' is a user's law" in records[0]["message"]
+
+
+def test_the_environment_opts_in_for_a_module_and_the_modules_below_it(make_short_archive, tmp_path):
+    # a law of the user's own, in a package below the trusted name: it runs and says so on standard error
+    write_mylab(tmp_path)
     archive = make_short_archive(with_law("mylab.laws:Same"), name="shared")
     command = ["simulate", str(archive), "--out", str(tmp_path / "run"), "--quiet", "--trials", "2"]
     environment = {"PYTHONPATH": f"{ROOT}{os.pathsep}{tmp_path}"}
