@@ -6,6 +6,8 @@ import os
 import sys
 from pathlib import Path
 
+from .printed import EscapingStream, escaped, one_line
+
 DESCRIPTION = """\
 Iterative learning control of a serial robot arm (the paper's: a KUKA LBR iiwa 14) as an FMI co-simulation.
 
@@ -38,8 +40,9 @@ class UserError(Exception):
 
 
 def _error_line(err):
-    """An error's message as the one line the command prints (libxml's and others' may span lines)."""
-    return "ilc-fmi: error: " + " ".join(str(err).split())
+    """An error's message as the one line the command prints (libxml's and others' may span lines), bounded and
+    with its control characters escaped."""
+    return "ilc-fmi: error: " + one_line(err)
 
 
 def _build(args):
@@ -523,6 +526,8 @@ def main(argv=None):
 
     args = parser().parse_args(argv)
     _log_to_stderr(args)
+    stdout = sys.stdout
+    sys.stdout = EscapingStream(stdout)  # names and titles from files reach the terminal escaped
     try:
         return args.run(args)
     except (UserError, ScenarioError, ReferenceError, ResultsError, TrialFailed, PlantBuildError,
@@ -541,6 +546,9 @@ def main(argv=None):
             ("simulate", "sweep") and "--resume" not in again.split() else ""
         print(f"\nilc-fmi: interrupted{hint}", file=sys.stderr)
         return 130
+    finally:
+        if isinstance(sys.stdout, EscapingStream):  # not replaced by a broken pipe's os.devnull
+            sys.stdout = stdout
 
 
 LOG_LEVELS = ("debug", "info", "warning", "error")
@@ -550,7 +558,7 @@ class _LogLines(logging.Formatter):
     """Information as it is; a warning or an error as `ilc-fmi: warning: ...`."""
 
     def format(self, record):
-        text = record.getMessage()
+        text = escaped(record.getMessage(), lines=True)
         return text if record.levelno < logging.WARNING else f"ilc-fmi: {record.levelname.lower()}: {text}"
 
 

@@ -177,12 +177,12 @@ def test_a_branch_is_imported_once_the_tip_is_chosen(tmp_path):
     ('<robot><link name="a"/><link name="b"><inertial><mass value="-1"/></inertial></link>'
      '<joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint></robot>',
      r"link b <inertial>: mass -1 kg <= 0"),
-    ('<robot><link name="a"/><link name="b"><inertial><origin xyz="1e300 0 0"/><mass value="1e300"/>'
+    ('<robot><link name="a"/><link name="b"><inertial><origin xyz="50 0 0"/><mass value="6000"/>'
      '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link><link name="c"><inertial>'
-     '<origin xyz="-1e300 0 0"/><mass value="1e300"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>'
+     '<origin xyz="-50 0 0"/><mass value="6000"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>'
      '</inertial></link><joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint>'
      '<joint name="f" type="fixed"><parent link="b"/><child link="c"/></joint></robot>',
-     r"link b \(moved by joint j\) and the links fixed to it: placements or inertials too large to combine"),
+     r"link b \(moved by joint j\) and the links fixed to it: mass together beyond 10000 kg"),
     ('<robot><link name="a"/><link name="b"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="3" ixy="0" '
      'ixz="0" iyz="0"/></inertial></link><joint name="j" type="continuous"><parent link="a"/><child link="b"/>'
      '</joint></robot>', r"link b \(moved by joint j\) and the links fixed to it: principal moments 1, 1, 3 kg\.m2 "

@@ -7,6 +7,7 @@ the file and the field (ArmError).
 """
 
 import hashlib
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +18,16 @@ MAX_JOINTS = 12
 MAX_ARM_BYTES = 1 << 20
 CONVENTIONS = ("modified-dh", "standard-dh", "urdf")
 Z_AXIS = (0.0, 0.0, 1.0)
+# Every number must be finite and within what an arm can physically have, so that no sum or product of them
+# overflows (docs/scenarios.md states these ranges; the URDF import checks the same).
+MAX_LENGTH = 100.0  # m: placements, DH lengths, centres of mass, the tool point
+MAX_MASS = 1e4  # kg
+MAX_INERTIA = 1e4  # kg.m2: each inertia component, the armature
+MAX_ANGLE_DEG = 36_000.0  # deg: DH angles, limits, home (a hundred turns)
+MAX_ANGLE = math.radians(MAX_ANGLE_DEG)  # rad: rpy
+MAX_DRIVE = 1e6  # qd_max_deg_s (deg/s), tau_max (N.m), damping (N.m.s/rad), coulomb (N.m)
+MAX_GRAVITY = 1e3  # m/s2
+MAX_AXIS = 1e300  # any direction: only the axis's direction counts
 _TOP_KEYS = {"name", "title", "convention", "gravity", "sources", "tool", "joints", "inertial_sets"}
 _DH_KEYS = {"a", "alpha_deg", "d", "theta_offset_deg"}
 _URDF_KEYS = {"xyz", "rpy", "axis"}
@@ -90,6 +101,37 @@ def _rot_z(angle):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def finite_float(value):
+    """The float of a TOML number, or None for a bool, a non-number or a number beyond a float (an integer
+    of 400 digits, inf, nan)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        value = float(value)
+    except OverflowError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def shown(value, limit=60):
+    """`value` as a message shows it: an integer beyond a float by its number of digits, the rest cut."""
+    if isinstance(value, int) and not isinstance(value, bool) and finite_float(value) is None:
+        return f"an integer of {len(str(abs(value))) if value.bit_length() < 14_000 else 'over 4000'} digits"
+    try:
+        text = repr(value)
+    except ValueError:  # a list holding an integer of more digits than Python prints
+        text = "a value holding an integer of over 4000 digits"
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def unit_axis(axis):
+    """`axis` (finite, not zero) scaled to length 1; scaled by its largest component first, so that no square
+    overflows."""
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.max(np.abs(axis))
+    return axis / np.linalg.norm(axis)
+
+
 def rpy_matrix(rpy):
     """URDF's fixed-axis roll, pitch, yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
     r, p, y = rpy
@@ -108,36 +150,42 @@ class _Checker:
     def fail(self, field, problem):
         raise ArmError(f"{self.path}: {field}: {problem}")
 
-    def number(self, table, key, field, default=None, positive=False, nonnegative=False):
+    def number(self, table, key, field, limit, default=None, positive=False, nonnegative=False):
+        """The number at `key`, finite and at most `limit` in size."""
         value = table.get(key, default)
         if value is None:
             self.fail(field, "missing")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-            self.fail(field, f"must be a finite number, has {value!r}")
-        if positive and value <= 0:
-            self.fail(field, f"must be positive, has {value!r}")
-        if nonnegative and value < 0:
-            self.fail(field, f"must not be negative, has {value!r}")
-        return float(value)
+        number = finite_float(value)
+        if number is None or abs(number) > limit:
+            self.fail(field, f"must be a finite number within +-{limit:g}, has {shown(value)}")
+        if positive and number <= 0:
+            self.fail(field, f"must be positive, has {shown(value)}")
+        if nonnegative and number < 0:
+            self.fail(field, f"must not be negative, has {shown(value)}")
+        return number
 
-    def vector(self, table, key, field, length=3, default=None):
+    def vector(self, table, key, field, limit, length=3, default=None):
+        """The list of `length` numbers at `key`, each finite and at most `limit` in size."""
         value = table.get(key, default)
         if value is None:
             self.fail(field, "missing")
-        if not (isinstance(value, list) and len(value) == length
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in value)):
-            self.fail(field, f"must be a list of {length} finite numbers, has {value!r}")
-        return np.array(value, dtype=float)
+        numbers = [finite_float(v) for v in value] if isinstance(value, list) and len(value) == length else None
+        if numbers is None or any(v is None or abs(v) > limit for v in numbers):
+            self.fail(field, f"must be a list of {length} finite numbers within +-{limit:g}, has {shown(value)}")
+        return np.array(numbers)
 
     def text(self, table, key, field, default=None):
         value = table.get(key, default)
         if not isinstance(value, str) or not value.strip():
-            self.fail(field, "missing" if value is None else f"must be a non-empty string, has {value!r}")
+            self.fail(field, "missing" if value is None else f"must be a non-empty string, has {shown(value)}")
+        control = next((c for c in value if c < " " and c not in "\t\n\r"), None)
+        if control is not None:  # the FMUs' XML cannot hold one, and on a terminal it is an escape sequence
+            self.fail(field, f"must not hold the control character U+{ord(control):04X}")
         return value
 
     def keys(self, table, known, field):
         if not isinstance(table, dict):
-            self.fail(field, f"must be a table, has {table!r}")
+            self.fail(field, f"must be a table, has {shown(table)}")
         unknown = sorted(set(table) - known)
         if unknown:
             self.fail(field, f"unknown key(s) {unknown}; known: {', '.join(sorted(known))}")
@@ -149,18 +197,18 @@ def _joint(check, raw, i, convention):
     check.keys(raw, _JOINT_KEYS | geometry, where)
     name = check.text(raw, "name", f"{where}.name")
     if convention == "urdf":
-        rotation = rpy_matrix(check.vector(raw, "rpy", f"{where}.rpy", default=[0.0, 0.0, 0.0]))
-        origin = check.vector(raw, "xyz", f"{where}.xyz", default=[0.0, 0.0, 0.0])
-        axis = check.vector(raw, "axis", f"{where}.axis", default=[1.0, 0.0, 0.0])
-        norm = np.linalg.norm(axis)
-        if norm < 1e-9:
-            check.fail(f"{where}.axis", f"must not be zero, has {raw['axis']!r}")
-        axis = tuple(float(v) for v in axis / norm)
+        rotation = rpy_matrix(check.vector(raw, "rpy", f"{where}.rpy", MAX_ANGLE, default=[0.0, 0.0, 0.0]))
+        origin = check.vector(raw, "xyz", f"{where}.xyz", MAX_LENGTH, default=[0.0, 0.0, 0.0])
+        axis = check.vector(raw, "axis", f"{where}.axis", MAX_AXIS, default=[1.0, 0.0, 0.0])
+        if np.linalg.norm(axis) < 1e-9:
+            check.fail(f"{where}.axis", f"must not be zero, has {shown(raw['axis'])}")
+        axis = tuple(float(v) for v in unit_axis(axis))
         return Joint(name, rotation, origin, axis, 0.0), None
-    a = check.number(raw, "a", f"{where}.a")
-    alpha = np.radians(check.number(raw, "alpha_deg", f"{where}.alpha_deg"))
-    d = check.number(raw, "d", f"{where}.d")
-    theta = float(np.radians(check.number(raw, "theta_offset_deg", f"{where}.theta_offset_deg", default=0.0)))
+    a = check.number(raw, "a", f"{where}.a", MAX_LENGTH)
+    alpha = np.radians(check.number(raw, "alpha_deg", f"{where}.alpha_deg", MAX_ANGLE_DEG))
+    d = check.number(raw, "d", f"{where}.d", MAX_LENGTH)
+    theta = float(np.radians(check.number(raw, "theta_offset_deg", f"{where}.theta_offset_deg", MAX_ANGLE_DEG,
+                                          default=0.0)))
     if convention == "modified-dh":
         # RotX(alpha) TransX(a) then RotZ(q + theta) TransZ(d): TransZ commutes with RotZ, so the joint frame
         # sits at RotX(alpha) (a, 0, d) with the rotation RotX(alpha), exactly as the paper's table is used.
@@ -203,14 +251,14 @@ def _inertial_sets(check, raw, n, frames):
         links = entry.get("links")
         if not isinstance(links, list) or len(links) != n:
             count = len(links) if isinstance(links, list) else links
-            check.fail(f"{where}.links", f"needs one link per joint ({n}), has {count!r}")
+            check.fail(f"{where}.links", f"needs one link per joint ({n}), has {shown(count)}")
         parsed = []
         for i, link in enumerate(links):
             field = f"{where}.links[{i + 1}]"
             check.keys(link, {"mass", "com", "inertia"}, field)
-            mass = check.number(link, "mass", f"{field}.mass", positive=True)
-            com = check.vector(link, "com", f"{field}.com")
-            inertia = _inertia(check, check.vector(link, "inertia", f"{field}.inertia", length=6),
+            mass = check.number(link, "mass", f"{field}.mass", MAX_MASS, positive=True)
+            com = check.vector(link, "com", f"{field}.com", MAX_LENGTH)
+            inertia = _inertia(check, check.vector(link, "inertia", f"{field}.inertia", MAX_INERTIA, length=6),
                                f"{field}.inertia")
             if frames is not None:  # standard DH: from standard frame i into link i's internal frame
                 rotation, origin = frames[i]
@@ -221,33 +269,34 @@ def _inertial_sets(check, raw, n, frames):
 
 
 def _limits(check, raws, n):
-    def per_joint(key, **kw):
-        return np.array([check.number(raw, key, f"joints[{i + 1}].{key}", **kw) for i, raw in enumerate(raws)])
+    def per_joint(key, limit, **kw):
+        return np.array([check.number(raw, key, f"joints[{i + 1}].{key}", limit, **kw)
+                         for i, raw in enumerate(raws)])
 
     for i, raw in enumerate(raws):
         if not isinstance(raw.get("continuous", False), bool):
-            check.fail(f"joints[{i + 1}].continuous", f"must be true or false, has {raw['continuous']!r}")
+            check.fail(f"joints[{i + 1}].continuous", f"must be true or false, has {shown(raw['continuous'])}")
     continuous = np.array([raw.get("continuous", False) for raw in raws])
     q_min, q_max = np.full(n, -np.inf), np.full(n, np.inf)
     for i, raw in enumerate(raws):
         if continuous[i] and "q_min_deg" not in raw and "q_max_deg" not in raw:
             continue
-        q_min[i] = np.radians(check.number(raw, "q_min_deg", f"joints[{i + 1}].q_min_deg"))
-        q_max[i] = np.radians(check.number(raw, "q_max_deg", f"joints[{i + 1}].q_max_deg"))
+        q_min[i] = np.radians(check.number(raw, "q_min_deg", f"joints[{i + 1}].q_min_deg", MAX_ANGLE_DEG))
+        q_max[i] = np.radians(check.number(raw, "q_max_deg", f"joints[{i + 1}].q_max_deg", MAX_ANGLE_DEG))
         if not q_min[i] < q_max[i]:
-            check.fail(f"joints[{i + 1}].q_max_deg", f"must exceed q_min_deg ({raw['q_min_deg']!r}), "
-                       f"has {raw['q_max_deg']!r}")
-    home = np.radians(per_joint("home_deg", default=0.0))
+            check.fail(f"joints[{i + 1}].q_max_deg", f"must exceed q_min_deg ({shown(raw['q_min_deg'])}), "
+                       f"has {shown(raw['q_max_deg'])}")
+    home = np.radians(per_joint("home_deg", MAX_ANGLE_DEG, default=0.0))
     for i in range(n):
         if not q_min[i] <= home[i] <= q_max[i]:
             check.fail(f"joints[{i + 1}].home_deg", "lies outside [q_min_deg, q_max_deg]")
     return dict(
         home=home, q_min=q_min, q_max=q_max, continuous=continuous,
-        qd_max=np.radians(per_joint("qd_max_deg_s", positive=True)),
-        tau_max=per_joint("tau_max", positive=True),
-        armature=per_joint("armature", default=0.0, nonnegative=True),
-        damping=per_joint("damping", default=0.0, nonnegative=True),
-        coulomb=per_joint("coulomb", default=0.0, nonnegative=True),
+        qd_max=np.radians(per_joint("qd_max_deg_s", MAX_DRIVE, positive=True)),
+        tau_max=per_joint("tau_max", MAX_DRIVE, positive=True),
+        armature=per_joint("armature", MAX_INERTIA, default=0.0, nonnegative=True),
+        damping=per_joint("damping", MAX_DRIVE, default=0.0, nonnegative=True),
+        coulomb=per_joint("coulomb", MAX_DRIVE, default=0.0, nonnegative=True),
     )
 
 
@@ -257,10 +306,10 @@ def check_arm(path, spec: dict, data: bytes) -> Arm:
     check.keys(spec, _TOP_KEYS, "the file")
     name = check.text(spec, "name", "name")
     if not re.fullmatch(r"[a-z0-9_]+", name):
-        check.fail("name", f"must be lower-case letters, digits and _ (it names the FMU files), has {name!r}")
+        check.fail("name", f"must be lower-case letters, digits and _ (it names the FMU files), has {shown(name)}")
     convention = spec.get("convention")
     if convention not in CONVENTIONS:
-        check.fail("convention", f"must be one of {', '.join(CONVENTIONS)}, has {convention!r}")
+        check.fail("convention", f"must be one of {', '.join(CONVENTIONS)}, has {shown(convention)}")
     sources = spec.get("sources", {})
     check.keys(sources, {"kinematics", "limits", "drive", "home"}, "sources")
     block_sources = {key: check.text(sources, key, f"sources.{key}") for key in ("kinematics", "limits", "drive")}
@@ -276,7 +325,7 @@ def check_arm(path, spec: dict, data: bytes) -> Arm:
     n = len(raws)
     parsed = [_joint(check, raw, i, convention) for i, raw in enumerate(raws)]
     joints = [joint for joint, _ in parsed]
-    tool_xyz = check.vector(tool, "xyz", "tool.xyz")
+    tool_xyz = check.vector(tool, "xyz", "tool.xyz", MAX_LENGTH)
     frames = None
     if convention == "standard-dh":
         afters = [after for _, after in parsed]
@@ -290,7 +339,7 @@ def check_arm(path, spec: dict, data: bytes) -> Arm:
     return Arm(
         name=name, title=check.text(spec, "title", "title", default=name), convention=convention, path=Path(path),
         data=data, digest=hashlib.sha256(data).hexdigest(), joints=tuple(joints), tool=tool_xyz,
-        gravity=check.number(spec, "gravity", "gravity", default=9.81, positive=True),
+        gravity=check.number(spec, "gravity", "gravity", MAX_GRAVITY, default=9.81, positive=True),
         inertial_sets=inertial_sets, sources=set_sources, block_sources=block_sources, **_limits(check, raws, n),
     )
 

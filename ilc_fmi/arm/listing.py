@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..console_table import table_text
+from ..printed import escaped
 from ..toml_file import parse_toml
 from .catalog import LOCAL_DIR, arm_files, load_arm
 from .description import ArmError
@@ -37,7 +38,7 @@ def _geometry(arm, raw):
 
 def arm_text(arm):
     """The joint table (geometry as in the file, limits, drive data), the tool point and the inertial sets of
-    `arm`, as its file gives them."""
+    `arm`, as its file gives them; the file's free text with its control characters escaped."""
     raw = parse_toml(arm.data.decode(), arm.path, ArmError)
     geometry = (["xyz (m)", "rpy (rad)", "axis"] if arm.convention == "urdf"
                 else ["a (m)", "alpha (deg)", "d (m)", "theta offset (deg)"])
@@ -48,16 +49,16 @@ def arm_text(arm):
         rows.append((str(i + 1), joint.name, *_geometry(arm, raw["joints"][i]), _deg(arm.home[i]),
                      _deg(arm.q_min[i]), _deg(arm.q_max[i]), _deg(arm.qd_max[i]), f"{arm.tau_max[i]:g}",
                      f"{arm.armature[i]:g}", f"{arm.damping[i]:g}", f"{arm.coulomb[i]:g}"))
-    lines = [f"{arm.name}: {arm.title}, {arm.n} joints, {arm.convention} ({arm.path})",
+    lines = [f"{arm.name}: {escaped(arm.title)}, {arm.n} joints, {arm.convention} ({escaped(arm.path)})",
              f"gravity {arm.gravity:g} m/s2 along -z of the base", "",
              table_text(headers, rows), "",
              "tool point in the last link's frame: (" + ", ".join(f"{v:g}" for v in raw["tool"]["xyz"]) + ") m",
              ""]
-    lines += [f"source, {block}: {text}" for block, text in arm.block_sources.items()]
+    lines += [f"source, {block}: {escaped(text)}" for block, text in arm.block_sources.items()]
     for k, name in enumerate(arm.inertial_sets):
         entry = raw["inertial_sets"][name]
-        lines += ["", f"inertial set {name}" + (" (the default)" if k == 0 else "") + f": {entry['source']}",
-                  f"frame: {entry.get('frame', '-')}"]
+        lines += ["", f"inertial set {escaped(name)}" + (" (the default)" if k == 0 else "")
+                  + f": {escaped(entry['source'])}", f"frame: {escaped(entry.get('frame', '-'))}"]
         link_rows = [(str(i + 1), f"{link['mass']:g}", " ".join(f"{v:g}" for v in link["com"]),
                       " ".join(f"{v:g}" for v in link["inertia"])) for i, link in enumerate(entry["links"])]
         lines.append(table_text(("link", "mass (kg)", "com (m)", "inertia xx yy zz xy xz yz (kg.m2)"), link_rows))

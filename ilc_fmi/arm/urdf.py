@@ -28,6 +28,8 @@ import numpy as np
 from lxml import etree
 
 from ..files import read_regular_file
+from ..printed import names
+from .description import MAX_ANGLE, MAX_AXIS, MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, unit_axis
 
 MAX_BYTES = 64 * 1024 * 1024  # URDFs with every xacro expanded are a few hundred kB
 MAX_JOINTS = 12
@@ -164,11 +166,11 @@ class _Reader:
             self.child_joints[joint.parent].append(joint)
         roots = [name for name in self.links if name not in self.parent_joint]
         if len(roots) != 1:
-            self.fail(f"{len(roots)} root links ({', '.join(roots) or 'a loop of joints'}): a URDF is one tree")
+            self.fail(f"{len(roots)} root links ({names(roots) or 'a loop of joints'}): a URDF is one tree")
         self.root = roots[0]
         if len(self._below(self.root)) != len(self.links):
             loop = sorted(set(self.links) - set(self._below(self.root)))
-            self.fail(f"links {', '.join(loop)} form a loop of joints: not a tree")
+            self.fail(f"links {names(loop)} form a loop of joints: not a tree")
 
     def fail(self, problem):
         raise UrdfError(f"{self.path}: {' '.join(str(problem).split())}")
@@ -202,7 +204,9 @@ class _Reader:
             self.fail(f"a <{what}> without a name (line {element.sourceline})")
         return name
 
-    def _numbers(self, element, attribute, count, default, where):
+    def _numbers(self, element, attribute, count, default, where, limit):
+        """`count` numbers of the attribute, each finite and at most `limit` in size, as the arm file reader
+        checks them."""
         text = element.get(attribute) if element is not None else None
         if text is None:
             return np.array(default, dtype=float)
@@ -210,14 +214,16 @@ class _Reader:
             values = [float(word) for word in text.split()]
         except ValueError:
             values = []
-        if len(values) != count or not all(math.isfinite(v) for v in values):
-            self.fail(f"{where}: {attribute}=\"{text}\" is not {count} finite number{'s' if count > 1 else ''}")
+        if len(values) != count or not all(math.isfinite(v) and abs(v) <= limit for v in values):
+            shown = text if len(text) <= 60 else text[:60] + "..."
+            self.fail(f"{where}: {attribute}=\"{shown}\" is not {count} finite number{'s' if count > 1 else ''} "
+                      f"within +-{limit:g}")
         return np.array(values)
 
-    def _number(self, element, attribute, default, where):
+    def _number(self, element, attribute, default, where, limit):
         if element is None or element.get(attribute) is None:
             return default
-        return float(self._numbers(element, attribute, 1, [0.0], where)[0])
+        return float(self._numbers(element, attribute, 1, [0.0], where, limit)[0])
 
     def _joint(self, element):
         name = self._name(element, "joint")
@@ -232,9 +238,10 @@ class _Reader:
                 self.fail(f"{where}: no <{role} link=...>")
             ends.append(tag.get("link"))
         origin = element.find("origin")
-        xyz = self._numbers(origin, "xyz", 3, [0.0, 0.0, 0.0], where + " <origin>")
-        rpy = self._numbers(origin, "rpy", 3, [0.0, 0.0, 0.0], where + " <origin>")
-        axis = self._numbers(element.find("axis"), "xyz", 3, [1.0, 0.0, 0.0], where + " <axis>")  # URDF's default
+        xyz = self._numbers(origin, "xyz", 3, [0.0, 0.0, 0.0], where + " <origin>", MAX_LENGTH)
+        rpy = self._numbers(origin, "rpy", 3, [0.0, 0.0, 0.0], where + " <origin>", MAX_ANGLE)
+        axis = self._numbers(element.find("axis"), "xyz", 3, [1.0, 0.0, 0.0], where + " <axis>",  # URDF's default
+                             MAX_AXIS)
         return Joint(name, kind, ends[0], ends[1], xyz, rpy, axis, element)
 
     def _inertial(self, link):
@@ -244,12 +251,12 @@ class _Reader:
             return Inertial()
         where = f"link {link} <inertial>"
         origin = element.find("origin")
-        xyz = self._numbers(origin, "xyz", 3, [0.0, 0.0, 0.0], where + " <origin>")
-        rpy = self._numbers(origin, "rpy", 3, [0.0, 0.0, 0.0], where + " <origin>")
+        xyz = self._numbers(origin, "xyz", 3, [0.0, 0.0, 0.0], where + " <origin>", MAX_LENGTH)
+        rpy = self._numbers(origin, "rpy", 3, [0.0, 0.0, 0.0], where + " <origin>", MAX_ANGLE)
         mass_element = element.find("mass")
         if mass_element is None or mass_element.get("value") is None:
             self.fail(f"{where}: no <mass value=...>")
-        mass = self._number(mass_element, "value", 0.0, where + " <mass>")
+        mass = self._number(mass_element, "value", 0.0, where + " <mass>", MAX_MASS)
         if mass < 0.0:
             self.fail(f"{where}: mass {mass:g} kg <= 0")
         tensor = element.find("inertia")
@@ -259,7 +266,7 @@ class _Reader:
         for key in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz"):
             if tensor.get(key) is None:
                 self.fail(f"{where}: <inertia> has no {key}")
-            moments[key] = self._number(tensor, key, 0.0, where + " <inertia>")
+            moments[key] = self._number(tensor, key, 0.0, where + " <inertia>", MAX_INERTIA)
         inertia = np.array([[moments["ixx"], moments["ixy"], moments["ixz"]],
                             [moments["ixy"], moments["iyy"], moments["iyz"]],
                             [moments["ixz"], moments["iyz"], moments["izz"]]])
@@ -309,38 +316,40 @@ class _Reader:
         tool = None
         # every link below the base, with the body it belongs to (-1: the ground) and its placement there
         stack = [(base, -1, np.eye(3), np.zeros(3))]
-        with np.errstate(all="ignore"):  # numbers too large to combine are refused below
-            while stack:
-                link, body, rotation, origin = stack.pop()
-                body_frame_is_link = not origin.any() and np.array_equal(rotation, np.eye(3))
-                if link == tip:
-                    tool = origin
-                if body >= 0:  # below 0: the ground, fixed to the base
-                    part = self._inertial(link).moved(rotation, origin)
-                    joints[body].inertial = joints[body].inertial.plus(part)
-                    if link != movable[body].child:
-                        joints[body].links.append(link)
-                for joint in reversed(self.child_joints[link]):
-                    k = on_chain.get(joint.name)
-                    if k is not None:
-                        # the joint's placement in the frame of the body before it
-                        if body_frame_is_link:  # nothing fixed before it: the URDF's numbers as they are
-                            joints[k].xyz, joints[k].rpy = joint.xyz, joint.rpy
-                        else:
-                            r, p = joint.placement()
-                            joints[k].xyz, joints[k].rpy = origin + rotation @ p, _rpy(rotation @ r)
-                        stack.append((joint.child, k, np.eye(3), np.zeros(3)))
-                        continue
-                    if body >= 0:
-                        (folded if joint.type == "fixed" else locked).append(joint)
-                    r, p = joint.placement()
-                    stack.append((joint.child, body, rotation @ r, origin + rotation @ p))
+        while stack:
+            link, body, rotation, origin = stack.pop()
+            body_frame_is_link = not origin.any() and np.array_equal(rotation, np.eye(3))
+            if link == tip:
+                tool = origin
+            if body >= 0:  # below 0: the ground, fixed to the base
+                part = self._inertial(link).moved(rotation, origin)
+                joints[body].inertial = joints[body].inertial.plus(part)
+                if link != movable[body].child:
+                    joints[body].links.append(link)
+            for joint in reversed(self.child_joints[link]):
+                k = on_chain.get(joint.name)
+                if k is not None:
+                    # the joint's placement in the frame of the body before it
+                    if body_frame_is_link:  # nothing fixed before it: the URDF's numbers as they are
+                        joints[k].xyz, joints[k].rpy = joint.xyz, joint.rpy
+                    else:
+                        r, p = joint.placement()
+                        joints[k].xyz, joints[k].rpy = origin + rotation @ p, _rpy(rotation @ r)
+                    stack.append((joint.child, k, np.eye(3), np.zeros(3)))
+                    continue
+                if body >= 0:
+                    (folded if joint.type == "fixed" else locked).append(joint)
+                r, p = joint.placement()
+                stack.append((joint.child, body, rotation @ r, origin + rotation @ p))
         for arm_joint in joints:
             body = f"link {arm_joint.links[0]} (moved by joint {arm_joint.name}) and the links fixed to it"
-            numbers = (arm_joint.inertial.mass, *arm_joint.inertial.com, *arm_joint.inertial.inertia.flat,
-                       *arm_joint.xyz, *arm_joint.rpy)
-            if not all(math.isfinite(x) for x in numbers):
-                self.fail(f"{body}: placements or inertials too large to combine")
+            for what, values, most, unit in (
+                    ("mass", [arm_joint.inertial.mass], MAX_MASS, "kg"),
+                    ("centre of mass", arm_joint.inertial.com, MAX_LENGTH, "m"),
+                    ("inertia", arm_joint.inertial.inertia.flat, MAX_INERTIA, "kg.m2"),
+                    (f"joint {arm_joint.name}'s placement", arm_joint.xyz, MAX_LENGTH, "m")):
+                if max(abs(x) for x in values) > most:  # what an arm file may hold
+                    self.fail(f"{body}: {what} together beyond {most:g} {unit}")
             if arm_joint.inertial.mass <= 0.0:
                 self.fail(f"{body} have no mass (mass <= 0)")
             moments = np.linalg.eigvalsh(arm_joint.inertial.inertia)
@@ -349,11 +358,11 @@ class _Reader:
             if moments[0] + moments[1] < moments[2] - TRIANGLE_TOLERANCE * moments.sum():
                 self.fail(f"{body}: principal moments {', '.join(f'{m:g}' for m in moments)} kg.m2 break the "
                           "triangle inequality (no rigid body has them)")
-        if not all(math.isfinite(x) for x in tool):
-            self.fail(f"link {tip}: placement too large to combine")
-        order = list(self.joints).index  # the file's order, for the sources
-        folded.sort(key=lambda j: order(j.name))
-        locked.sort(key=lambda j: order(j.name))
+        if max(abs(x) for x in tool) > MAX_LENGTH:
+            self.fail(f"link {tip}: its placement in link {joints[-1].links[0]} is beyond {MAX_LENGTH:g} m")
+        order = {name: k for k, name in enumerate(self.joints)}  # the file's order, for the sources
+        folded.sort(key=lambda j: order[j.name])
+        locked.sort(key=lambda j: order[j.name])
         return Chain(self.file_name, self.robot_name, base, tip, joints, tool,
                      [j.name for j in folded], [(j.name, j.type) for j in locked])
 
@@ -366,7 +375,7 @@ class _Reader:
         while True:
             onward = [j for j in self.child_joints[link] if j.type != "fixed" or has_movable[j.child]]
             if len(onward) > 1:
-                self.fail(f"the chain branches at link {link} (to {', '.join(j.child for j in onward)}): "
+                self.fail(f"the chain branches at link {link} (to {names(j.child for j in onward)}): "
                           "choose the tip link with --tip")
             if not onward:
                 break
@@ -390,29 +399,28 @@ class _Reader:
 
     def _arm_joint(self, joint):
         where = f"joint {joint.name}"
-        norm = float(np.linalg.norm(joint.axis))
-        if norm < 1e-12:
+        if not joint.axis.any() or float(np.linalg.norm(joint.axis)) < 1e-12:
             self.fail(f"{where}: <axis xyz> is zero")
-        arm = ArmJoint(joint.name, joint.type, joint.xyz, joint.rpy, joint.axis / norm, [joint.child])
+        arm = ArmJoint(joint.name, joint.type, joint.xyz, joint.rpy, unit_axis(joint.axis), [joint.child])
         limit = joint.element.find("limit")
         if limit is None and joint.type == "revolute":
             self.fail(f"{where} (revolute) has no <limit>")
         if joint.type == "revolute":
-            arm.lower = self._number(limit, "lower", 0.0, where + " <limit>")
-            arm.upper = self._number(limit, "upper", 0.0, where + " <limit>")
+            arm.lower = self._number(limit, "lower", 0.0, where + " <limit>", MAX_ANGLE)
+            arm.upper = self._number(limit, "upper", 0.0, where + " <limit>", MAX_ANGLE)
             if arm.lower == arm.upper:
                 self.fail(f"{where} (revolute): <limit> lower = upper = {arm.lower:g}, no range (a joint that "
                           "turns without limits is continuous)")
             if not arm.lower < arm.upper:
                 self.fail(f"{where}: <limit> lower {arm.lower:g} is above upper {arm.upper:g}")
-        for key in ("velocity", "effort"):
-            value = self._number(limit, key, 0.0, where + " <limit>")
+        for key, most in (("velocity", math.radians(MAX_DRIVE)), ("effort", MAX_DRIVE)):  # the arm file's units
+            value = self._number(limit, key, 0.0, where + " <limit>", most)
             if value < 0.0:
                 self.fail(f"{where}: <limit> {key} {value:g} < 0")
             setattr(arm, key, value if value > 0.0 else None)  # 0 or absent: the URDF states none
         dynamics = joint.element.find("dynamics")
         for key in ("damping", "friction"):
-            value = self._number(dynamics, key, 0.0, where + " <dynamics>")
+            value = self._number(dynamics, key, 0.0, where + " <dynamics>", MAX_DRIVE)
             if value < 0.0:
                 self.fail(f"{where}: <dynamics> {key} {value:g} < 0")
             setattr(arm, key, value)
