@@ -31,7 +31,7 @@ class TrialFailed(Exception):
 
     def __init__(self, trial, time, message):
         super().__init__(f"trial {trial} stopped at t = {time:.4f} s: {message}")
-        self.trial, self.time = trial, time
+        self.trial, self.time, self.message = trial, time, message
 
 
 class InstantiationFailed(ScenarioError):

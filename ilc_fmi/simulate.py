@@ -3,6 +3,7 @@
 import functools
 import hashlib
 import json
+import os
 import re
 import sys
 import tempfile
@@ -19,6 +20,7 @@ from .catalog import parameters_used
 from .controller import resample
 from .controller.memory import parse_memory
 from .initial_state import at_rest, joint_vector, parameter_value, trial_start
+from .law_settings import check_law_settings
 from .master import Master, TrialFailed
 from .overrides import apply_overrides
 from .progress import Progress
@@ -200,6 +202,7 @@ def simulate(archive, out=None, trials=None, resume=False, echo=print, progress=
             raise ScenarioError(f"{archive}: no {REFERENCE} in the archive")
         reference = loads.reference(reference_path, scenario.arm.n)
         reference = _check_time_grid(scenario, reference, archive)
+        check_law_settings(scenario, reference, archive)
         options = _Options(count=trials if trials is not None else scenario.trials.count, resume=resume,
                            chosen=out is not None, compact=compact, plots=plots and signals, signals=signals,
                            echo=echo,
@@ -231,6 +234,14 @@ class _Memories:
         parse_memory(lambda limit: read.append(self.folder.read(name, limit)) or read[0], n_samples,
                      self.folder.out / name, n_joints)
         Path(self.path(trial)).write_bytes(read[0])
+
+    def public(self, err):
+        """The TrialFailed `err` with the memories' private folder, which the controller names, replaced by the
+        results folder they are kept in."""
+        message = err.message
+        for folder in {self.staged, self.staged.resolve()}:
+            message = message.replace(f"{folder}{os.sep}", f"{self.folder.out}{os.sep}")
+        return TrialFailed(err.trial, err.time, message)
 
     def keep(self, trial):
         """The memory the controller wrote for `trial` into the results folder; the one before it is let go."""
@@ -303,9 +314,10 @@ def _run(scenario, applied, reference, reference_path, folder, memories, options
                                                          left=options.count - k - 1 + scenario.trials.floor),
                                           trial_start(scenario, reference, memory["memory_in"]))
             except TrialFailed as err:
-                summary["stopped"] = str(err)
+                failed = memories.public(err)
+                summary["stopped"] = str(failed)
                 results.write_summary(folder, summary)
-                raise
+                raise failed from None
             memories.keep(k + 1)
             signals = results.signals_of(record, reference)
             if options.signals:

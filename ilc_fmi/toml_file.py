@@ -1,8 +1,9 @@
 """TOML files from outside (scenario sources, sweep files, regression cases), read bounded and total.
 
 A file is read only when it is a regular file of at most `max_bytes`; it must be UTF-8 TOML whose
-tables and arrays nest at most MAX_DEPTH deep. Whatever is wrong ends in one exception of the
-caller's class with a one-line message that names the file.
+tables and arrays nest at most MAX_DEPTH deep and whose integers are TOML's, 64-bit (Python's parser reads
+any size, and an integer of 400 digits is beyond a float wherever a number is used). Whatever is wrong
+ends in one exception of the caller's class with a one-line message that names the file.
 """
 
 from .files import read_regular_file
@@ -15,6 +16,7 @@ except ImportError:  # Python 3.10: the same parser, from PyPI
 # No ilc-fmi file nests deeper than a table of tables of a list; tomllib recurses once per level and
 # runs out of stack some hundred levels down, so the bound is far above use and far below that.
 MAX_DEPTH = 16
+INTEGERS = range(-(2**63), 2**63)  # TOML's integers: 64-bit signed
 
 
 def read_text(path, max_bytes, error):
@@ -41,9 +43,29 @@ def parse_toml(text, path, error):
         raise error(f"{path}: not valid TOML: {err}") from None
     except RecursionError:
         raise error(f"{path}: nested more than {MAX_DEPTH} tables or arrays deep") from None
+    except ValueError as err:  # an integer of more digits than Python converts
+        raise error(f"{path}: not valid TOML: {str(err).partition(':')[0]}") from None
     if _depth(spec) > MAX_DEPTH:
         raise error(f"{path}: nested more than {MAX_DEPTH} tables or arrays deep")
+    where = _big_integer(spec)
+    if where is not None:
+        raise error(f"{path}: {where}: an integer beyond TOML's 64-bit integers")
     return spec
+
+
+def _big_integer(value):
+    """The key (dotted, [k] for an array's item k from 1) of an integer in `value` beyond 64 bits, else None;
+    without recursion."""
+    stack = [(value, "")]
+    while stack:
+        item, where = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((child, f"{where}.{key}" if where else str(key)) for key, child in item.items())
+        elif isinstance(item, list):
+            stack.extend((child, f"{where}[{k + 1}]") for k, child in enumerate(item))
+        elif isinstance(item, int) and not isinstance(item, bool) and item not in INTEGERS:
+            return where
+    return None
 
 
 def _depth(value):

@@ -16,6 +16,7 @@ from ..arm.dynamics import dynamics_functions
 from ..controller.user_law import SHIPPED as SHIPPED_LAW
 from ..files import write_atomically
 from ..initial_state import nominal_parameter_vector, parameter_value, plant_parameter_vector
+from ..law_settings import check_law_settings
 from ..overrides import apply_overrides
 from ..reference_file import read_reference
 from ..scenario import load_scenario
@@ -60,6 +61,7 @@ def analyze(archive, overrides=None, model="plant", routes=ROUTES, echo=lambda l
             routes = tuple(route for route in routes if route != "model")
         reference_path = scenario.root / REFERENCE
         reference = _check_time_grid(scenario, read_reference(reference_path, scenario.arm.n), archive)
+        check_law_settings(scenario, reference, archive)
         loop = scenario_loop(scenario, reference.dt, len(reference), TRIAL)
         arm = scenario.arm
         p_plant = plant_parameter_vector(scenario.units["plant"], arm)

@@ -102,25 +102,17 @@ def _rot_z(angle):
 
 
 def finite_float(value):
-    """The float of a TOML number, or None for a bool, a non-number or a number beyond a float (an integer
-    of 400 digits, inf, nan)."""
+    """The float of a TOML number (its integers are 64-bit: toml_file), or None for a bool, a non-number, inf
+    or nan."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return None
-    try:
-        value = float(value)
-    except OverflowError:
-        return None
+    value = float(value)
     return value if math.isfinite(value) else None
 
 
 def shown(value, limit=60):
-    """`value` as a message shows it: an integer beyond a float by its number of digits, the rest cut."""
-    if isinstance(value, int) and not isinstance(value, bool) and finite_float(value) is None:
-        return f"an integer of {len(str(abs(value))) if value.bit_length() < 14_000 else 'over 4000'} digits"
-    try:
-        text = repr(value)
-    except ValueError:  # a list holding an integer of more digits than Python prints
-        text = "a value holding an integer of over 4000 digits"
+    """`value` as a message shows it, cut to about `limit` characters."""
+    text = repr(value)
     return text if len(text) <= limit else text[:limit] + "..."
 
 

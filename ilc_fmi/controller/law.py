@@ -38,6 +38,7 @@ computes it).
 Only numpy and scipy here, so that the module can be bundled into the FMU as it is.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +83,23 @@ def q_filter(signal, cutoff, dt):
 
     b, a = butter(Q_FILTER_ORDER, cutoff, fs=1.0 / dt)
     return filtfilt(b, a, signal, axis=0, padtype="even")
+
+
+def check_q_filter(cutoff, dt, samples):
+    """Refuse a Q-filter cutoff (Hz, 0 = off) that no filter of a trial of `samples` samples of `dt` can have:
+    at or above the Nyquist frequency, or below one period over the trial, where the filter passes little
+    more than the trial's mean and its design loses every digit (far below, filtfilt's start is singular).
+    Also a trial too short for the filter's padding."""
+    if cutoff <= 0.0:
+        return
+    nyquist, slowest = 0.5 / dt, 1.0 / ((samples - 1) * dt) if samples > 1 else math.inf
+    if cutoff >= nyquist:
+        raise ValueError(f"q_filter_cutoff = {cutoff} Hz must be below the Nyquist frequency {nyquist} Hz")
+    if cutoff < slowest:
+        raise ValueError(f"q_filter_cutoff = {cutoff:g} Hz must be at least one period over the trial "
+                         f"({slowest:.3g} Hz), or 0 for no Q-filter")
+    if samples <= 3 * (Q_FILTER_ORDER + 1):
+        raise ValueError(f"the Q-filter needs more than {3 * (Q_FILTER_ORDER + 1)} samples, got {samples}")
 
 
 def next_tau_ilc(tau_ilc, tau_fb, gamma, *, shift=0, saturated=None, tau_id=None, tau_max=None, cutoff=0.0,
@@ -183,13 +201,7 @@ class Trial:
             if np.shape(array) != (n, n_joints):
                 raise ValueError(f"{name} must have shape ({n}, {n_joints}) (samples, the gains' joints), "
                                  f"got {np.shape(array)}")
-        nyquist = 0.5 / dt
-        if gains.q_filter_cutoff >= nyquist:
-            raise ValueError(
-                f"q_filter_cutoff = {gains.q_filter_cutoff} Hz must be below the Nyquist frequency {nyquist} Hz"
-            )
-        if gains.q_filter_cutoff > 0.0 and n <= 3 * (Q_FILTER_ORDER + 1):
-            raise ValueError(f"the Q-filter needs more than {3 * (Q_FILTER_ORDER + 1)} samples, got {n}")
+        check_q_filter(gains.q_filter_cutoff, dt, n)
         self.q_d, self.qd_d = np.asarray(q_d, float), np.asarray(qd_d, float)
         self.tau_id, self.tau_ilc = np.asarray(tau_id, float), np.asarray(tau_ilc, float)
         self.gains, self.dt = gains, dt

@@ -97,14 +97,24 @@ class ClosedLoop:
 
 
 def check_weights(Kp, qe, r):
-    """Refuse weights the law cannot use: Qe >= 0, r > 0 and Kp > 0 (R is relative to Kp), finite."""
-    for name, values, positive in (("Kp", Kp, True), ("norm_optimal_qe", qe, False), ("norm_optimal_r", r, True)):
-        values = np.asarray(values, float)
-        bad = ~np.isfinite(values) | ((values <= 0.0) if positive else (values < 0.0))
+    """Refuse weights the law cannot use: Kp, Qe and r positive and finite, and R = r Qe / Kp^2 a float that is
+    neither 0 nor infinite. A joint's R of 0 (Qe = 0, or Kp^2 beyond a float) makes the update singular: the
+    change of its torque costs nothing in the last samples, whose effect no sample sees; an infinite R (Kp^2
+    below a float) leaves the joint learning nothing."""
+    Kp, qe, r = (np.asarray(v, float) for v in (Kp, qe, r))
+    for name, values in (("Kp", Kp), ("norm_optimal_qe", qe), ("norm_optimal_r", r)):
+        bad = ~np.isfinite(values) | (values <= 0.0)
         if bad.any():
             i = int(np.argmax(bad))
-            need = "positive" if positive else "non-negative"
-            raise ValueError(f"{name}[{i + 1}] = {values[i]} must be finite and {need} for law = {NAME!r}")
+            raise ValueError(f"{name}[{i + 1}] = {values[i]} must be finite and positive for law = {NAME!r}")
+    with np.errstate(all="ignore"):
+        R = weights(Kp, qe, r)[1]
+    bad = ~np.isfinite(R) | (R < np.finfo(float).tiny)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"Kp[{i + 1}] = {Kp[i]}, norm_optimal_qe[{i + 1}] = {qe[i]} and norm_optimal_r[{i + 1}] = "
+                         f"{r[i]} make the weight R = r Qe / Kp^2 = {R[i]:g} for law = {NAME!r}, beyond a float: "
+                         "the update would be singular or learn nothing")
 
 
 def weights(Kp, qe, r):
