@@ -11,9 +11,9 @@ import pytest
 from test_native_controller import _ellipse_settings, _run_trial
 
 from ilc_fmi.analysis import criteria
-from ilc_fmi.master import TrialFailed
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.simulate import simulate
+from ilc_fmi.ssp import ScenarioError
 
 TAU_TOLERANCE = 1e-9  # N.m, as the pd law's two implementations agree (tests/test_native_controller.py)
 NORM_OPTIMAL = {"controller.law": "norm-optimal"}
@@ -81,10 +81,11 @@ def test_norm_optimal_reaches_the_floor_in_fewer_trials_than_pd(name, native_arc
 
 
 @pytest.mark.parametrize("implementation", ["python", "native"])
-def test_a_weight_the_law_cannot_use_stops_the_trial_with_one_line(implementation, full_build, native_archives,
-                                                                   tmp_path):
+def test_a_weight_the_law_cannot_use_is_refused_before_trial_0_with_one_line(implementation, full_build,
+                                                                             native_archives, tmp_path):
     archive = (full_build["archive"] if implementation == "python" else native_archives)["ideal"]
-    with pytest.raises(TrialFailed, match=r"norm_optimal_r\[2\] = 0\.0 must be finite and positive for law = "
-                                          r"'norm-optimal'"):
-        _run(archive, tmp_path, 1, dict(NORM_OPTIMAL, **{"controller.norm_optimal_r[2]": "0"}))
+    with pytest.raises(ScenarioError, match=r"controller\.norm_optimal_r\[2\] = 0\.0 must be finite and positive "
+                                            r"for law = 'norm-optimal'"):
+        _run(archive, tmp_path / "out", 1, dict(NORM_OPTIMAL, **{"controller.norm_optimal_r[2]": "0"}))
+    assert not (tmp_path / "out").exists()
 

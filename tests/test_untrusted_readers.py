@@ -139,18 +139,21 @@ def test_an_unknown_name_lists_the_scenarios_in_one_line_beside_an_unreadable_fi
 SWEEP_NUMBERS = {
     "a step too fine for any count": ('"plant.payload_mass" = {start = 0, stop = 1e308, step = 1e-300}',
                                       "range has more than 100000 values"),
+    # TOML's integers are 64-bit: the TOML reader refuses longer ones wherever they are (hardening, round 3)
     "an integer of hundreds of digits": (f'"plant.payload_mass" = {{start = 0, stop = {10**400}, step = 1}}',
-                                         "range stop 1000"),
-    "a span beyond a float": (f'"plant.payload_mass" = {{start = -{10**308}, stop = {10**308}, step = 1}}',
+                                         "grid.plant.payload_mass.stop: an integer beyond TOML's 64-bit integers"),
+    "a span beyond a float": ('"plant.payload_mass" = {start = -1e308, stop = 1e308, step = 1}',
                               "spans more than a float holds"),
-    "a list value of hundreds of digits": (f'"plant.payload_mass" = [{10**400}]', "is not a value"),
+    "a list value of hundreds of digits": (f'"plant.payload_mass" = [{10**400}]',
+                                           "grid.plant.payload_mass[1]: an integer beyond TOML's 64-bit integers"),
     "a log ratio beyond a float": ('"plant.payload_mass" = {start = 5e-324, stop = 1e308, num = 3, log = true}',
                                    "their ratio is more than a float holds"),
 }
 RANDOM_NUMBERS = {
     "a uniform span beyond a float": ('"plant.payload_mass" = {uniform = [-1.7e308, 1.7e308]}',
                                       "uniform from -1.7e+308 to 1.7e+308 spans more than a float holds"),
-    "integer draws beyond 64 bits": (f'"plant.seed" = {{integers = [0, {10**29}]}}', "within +-9223372036854775807"),
+    "integer draws beyond 64 bits": (f'"plant.seed" = {{integers = [0, {10**29}]}}',
+                                     "random.plant.seed.integers[2]: an integer beyond TOML's 64-bit integers"),
     "integer draws with a float bound": ('"plant.seed" = {integers = [0, 1e29]}', "needs integer bounds"),
 }
 
@@ -171,7 +174,7 @@ def test_sweep_numbers_beyond_a_float_are_one_line(tmp_path, capsys, case):
 # --- 5. a range's count is checked before anything is allocated -----------------------------------------------
 
 
-@pytest.mark.parametrize("num", [3_000_000, 1_000_000_000, 10**30])
+@pytest.mark.parametrize("num", [3_000_000, 1_000_000_000, 2**63 - 1])  # the largest TOML integer
 def test_a_range_with_a_huge_num_is_refused_before_its_values_are_made(tmp_path, num):
     path = tmp_path / "huge.toml"
     path.write_text(f'scenario = "ellipse"\n[grid]\n"controller.gamma" = {{start = 0, stop = 1, num = {num}}}\n')

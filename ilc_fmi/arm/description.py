@@ -27,7 +27,7 @@ MAX_ANGLE_DEG = 36_000.0  # deg: DH angles, limits, home (a hundred turns)
 MAX_ANGLE = math.radians(MAX_ANGLE_DEG)  # rad: rpy
 MAX_DRIVE = 1e6  # qd_max_deg_s (deg/s), tau_max (N.m), damping (N.m.s/rad), coulomb (N.m)
 MAX_GRAVITY = 1e3  # m/s2
-MAX_AXIS = 1e300  # any direction: only the axis's direction counts
+MAX_AXIS = math.inf  # only an axis's direction counts: any finite components
 _TOP_KEYS = {"name", "title", "convention", "gravity", "sources", "tool", "joints", "inertial_sets"}
 _DH_KEYS = {"a", "alpha_deg", "d", "theta_offset_deg"}
 _URDF_KEYS = {"xyz", "rpy", "axis"}
@@ -116,6 +116,11 @@ def shown(value, limit=60):
     return text if len(text) <= limit else text[:limit] + "..."
 
 
+def within(limit):
+    """' within +-limit' for a message, '' for no limit."""
+    return f" within +-{limit:g}" if math.isfinite(limit) else ""
+
+
 def unit_axis(axis):
     """`axis` (finite, not zero) scaled to length 1; scaled by its largest component first, so that no square
     overflows."""
@@ -149,7 +154,7 @@ class _Checker:
             self.fail(field, "missing")
         number = finite_float(value)
         if number is None or abs(number) > limit:
-            self.fail(field, f"must be a finite number within +-{limit:g}, has {shown(value)}")
+            self.fail(field, f"must be a finite number{within(limit)}, has {shown(value)}")
         if positive and number <= 0:
             self.fail(field, f"must be positive, has {shown(value)}")
         if nonnegative and number < 0:
@@ -163,7 +168,7 @@ class _Checker:
             self.fail(field, "missing")
         numbers = [finite_float(v) for v in value] if isinstance(value, list) and len(value) == length else None
         if numbers is None or any(v is None or abs(v) > limit for v in numbers):
-            self.fail(field, f"must be a list of {length} finite numbers within +-{limit:g}, has {shown(value)}")
+            self.fail(field, f"must be a list of {length} finite numbers{within(limit)}, has {shown(value)}")
         return np.array(numbers)
 
     def text(self, table, key, field, default=None):
@@ -192,7 +197,7 @@ def _joint(check, raw, i, convention):
         rotation = rpy_matrix(check.vector(raw, "rpy", f"{where}.rpy", MAX_ANGLE, default=[0.0, 0.0, 0.0]))
         origin = check.vector(raw, "xyz", f"{where}.xyz", MAX_LENGTH, default=[0.0, 0.0, 0.0])
         axis = check.vector(raw, "axis", f"{where}.axis", MAX_AXIS, default=[1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-9:
+        if np.max(np.abs(axis)) < 1e-9:  # not the norm, whose square may overflow
             check.fail(f"{where}.axis", f"must not be zero, has {shown(raw['axis'])}")
         axis = tuple(float(v) for v in unit_axis(axis))
         return Joint(name, rotation, origin, axis, 0.0), None

@@ -29,7 +29,7 @@ from lxml import etree
 
 from ..files import read_regular_file
 from ..printed import names
-from .description import MAX_ANGLE, MAX_AXIS, MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, unit_axis
+from .description import MAX_ANGLE, MAX_AXIS, MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, unit_axis, within
 
 MAX_BYTES = 64 * 1024 * 1024  # URDFs with every xacro expanded are a few hundred kB
 MAX_JOINTS = 12
@@ -216,8 +216,8 @@ class _Reader:
             values = []
         if len(values) != count or not all(math.isfinite(v) and abs(v) <= limit for v in values):
             shown = text if len(text) <= 60 else text[:60] + "..."
-            self.fail(f"{where}: {attribute}=\"{shown}\" is not {count} finite number{'s' if count > 1 else ''} "
-                      f"within +-{limit:g}")
+            self.fail(f"{where}: {attribute}=\"{shown}\" is not {count} finite number{'s' if count > 1 else ''}"
+                      + within(limit))
         return np.array(values)
 
     def _number(self, element, attribute, default, where, limit):
@@ -399,7 +399,7 @@ class _Reader:
 
     def _arm_joint(self, joint):
         where = f"joint {joint.name}"
-        if not joint.axis.any() or float(np.linalg.norm(joint.axis)) < 1e-12:
+        if np.max(np.abs(joint.axis)) < 1e-12:  # not the norm, whose square may overflow
             self.fail(f"{where}: <axis xyz> is zero")
         arm = ArmJoint(joint.name, joint.type, joint.xyz, joint.rpy, unit_axis(joint.axis), [joint.child])
         limit = joint.element.find("limit")
