@@ -1,7 +1,7 @@
 """Run the benchmarks: `python -m benchmarks [GROUP ...] [--arm ARM ...] [--quick]` from the repository's root.
 
-Groups: dynamics, trial, scaling, build, platforms, learning, sweep, norm_optimal, joints (default: all, about
-25 minutes). Builds what the scenarios need first (`ilc-fmi build`). With `--arm` (a shipped name, a path, or
+Groups: dynamics, trial, scaling, build, platforms, learning, sweep, norm_optimal, joints, urdf_import (default:
+all, about 25 minutes). Builds what the scenarios need first (`ilc-fmi build`). With `--arm` (a shipped name, a path, or
 `all` for every shipped arm) the groups dynamics, trial and build run on each arm given (trial: the arm's
 benchmark trial, `common.trial_plant`; build: the arm's FMUs), then a table sums the arms up. Prints figures and
 ratios against peers measured in the same run, as Markdown tables; asserts nothing about time.
@@ -15,10 +15,23 @@ from importlib.metadata import version
 
 from ilc_fmi.arm import load_arm
 
-from . import build, dynamics, joints, learning, norm_optimal, platforms, python_loop, scaling, sweep, trial
+from . import (
+    build,
+    dynamics,
+    joints,
+    learning,
+    norm_optimal,
+    platforms,
+    python_loop,
+    scaling,
+    sweep,
+    trial,
+    urdf_import,
+)
 from .common import NATIVE_TWINS, built, built_arm, shipped_arms
 
-GROUPS = ("dynamics", "trial", "scaling", "build", "platforms", "learning", "sweep", "norm_optimal", "joints")
+GROUPS = ("dynamics", "trial", "scaling", "build", "platforms", "learning", "sweep", "norm_optimal", "joints",
+          "urdf_import")
 ARM_GROUPS = ("dynamics", "trial", "build")
 
 
@@ -57,6 +70,11 @@ def main(argv=None):
         return
     groups = args.groups or GROUPS
     print(f"machine: {machine()}\n")
+    if "urdf_import" in groups:  # needs no build
+        urdf_import.run(sizes=tuple(n // 4 for n in urdf_import.SIZES) if args.quick else urdf_import.SIZES,
+                        rounds=1 if args.quick else 3)
+        if set(groups) == {"urdf_import"}:
+            return
     result = built()
     archive = result["scenarios"]["ellipse"]
     if "dynamics" in groups:
