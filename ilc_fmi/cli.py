@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-from .printed import EscapingStream, escaped, one_line
+from .printed import EscapingStream, escaped, names, one_line
 
 DESCRIPTION = """\
 Iterative learning control of a serial robot arm (the paper's: a KUKA LBR iiwa 14) as an FMI co-simulation.
@@ -302,8 +302,11 @@ def _arm_import(args):
         text = arm_toml(chain, args.name)
     except UrdfError as err:
         raise UserError(str(err)) from None
-    for name, kind in chain.locked:
-        LOG.warning(f"{args.urdf}: joint {name} ({kind}) is off the chain: locked at 0, its links folded in")
+    if chain.locked:  # one line, however many: a URDF may hold thousands
+        several = len(chain.locked) > 1
+        LOG.warning(f"{args.urdf}: joint{'s' if several else ''} {names(f'{n} ({k})' for n, k in chain.locked)} "
+                    f"{'are' if several else 'is'} off the chain: locked at 0, {'their' if several else 'its'} links "
+                    "folded in")
     for limit, key in (("velocity", "qd_max_deg_s"), ("effort", "tau_max")):
         missing = [joint.name for joint in chain.joints if getattr(joint, limit) is None]
         if missing:

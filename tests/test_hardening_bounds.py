@@ -262,3 +262,16 @@ def test_an_error_line_holds_no_control_character(tmp_path, capsys, monkeypatch)
     line = one_line_error(capsys, ["arm", "import", path, "--name", "arm"])
     assert "2 root links (a\\x9d0;pwned\\x9c, b\\x9b2J)" in line, line
     assert not any(c in line for c in C0_C1_DEL)
+
+
+def test_thousands_of_locked_joints_are_one_warning_line(tmp_path, capsys, monkeypatch):
+    count = 2000
+    links = "".join(f'<link name="finger{k}">{SMALL}</link><joint name="f{k}" type="continuous"><parent link="moved"/>'
+                    f'<child link="finger{k}"/></joint>' for k in range(count))
+    path = urdf(tmp_path, links=links)
+    monkeypatch.chdir(tmp_path)
+    assert main(["arm", "import", str(path), "--name", "arm", "--tip", "moved"]) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "off the chain" in line]
+    assert len(warnings) == 1 and len(warnings[0]) < 400, warnings
+    assert "joints f0 (continuous), f1 (continuous)," in warnings[0]
+    assert f"f9 (continuous) ... and {count - 10} more are off the chain: locked at 0" in warnings[0]
