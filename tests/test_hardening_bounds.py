@@ -204,7 +204,7 @@ def test_a_setting_that_makes_the_law_singular_is_refused_before_trial_0(make_sh
     archive = make_short_archive()
     with pytest.raises(ScenarioError) as refused:
         simulate(archive, tmp_path / "out", trials=1, echo=lambda line: None, overrides=overrides)
-    assert str(refused.value) == f"{archive}: {message}" or str(refused.value).startswith(f"{archive}: {message}")
+    assert str(refused.value).startswith(f"{archive}: {message}"), refused.value
     assert not (tmp_path / "out").exists()  # refused before the results folder was taken
 
 
