@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from .printed import EscapingStream, escaped, names, one_line
+
 DESCRIPTION = """\
 Iterative learning control of a serial robot arm (the paper's: a KUKA LBR iiwa 14) as an FMI co-simulation.
 
@@ -39,8 +41,9 @@ class UserError(Exception):
 
 
 def _error_line(err):
-    """An error's message as the one line the command prints (libxml's and others' may span lines)."""
-    return "ilc-fmi: error: " + " ".join(str(err).split())
+    """An error's message as the one line the command prints (libxml's and others' may span lines), bounded and
+    with its control characters escaped."""
+    return "ilc-fmi: error: " + one_line(err)
 
 
 def _build(args):
@@ -332,8 +335,11 @@ def _arm_import(args):
         text = arm_toml(chain, args.name, home_deg=_home_angles(args.home))
     except UrdfError as err:
         raise UserError(str(err)) from None
-    for name, kind in chain.locked:
-        LOG.warning(f"{args.urdf}: joint {name} ({kind}) is off the chain: locked at 0, its links folded in")
+    if chain.locked:  # one line, however many: a URDF may hold thousands
+        several = len(chain.locked) > 1
+        LOG.warning(f"{args.urdf}: joint{'s' if several else ''} {names(f'{n} ({k})' for n, k in chain.locked)} "
+                    f"{'are' if several else 'is'} off the chain: locked at 0, {'their' if several else 'its'} links "
+                    "folded in")
     for limit, key in (("velocity", "qd_max_deg_s"), ("effort", "tau_max")):
         missing = [joint.name for joint in chain.joints if getattr(joint, limit) is None]
         if missing:
@@ -577,6 +583,8 @@ def main(argv=None):
 
     args = parser().parse_args(argv)
     _log_to_stderr(args)
+    stdout = sys.stdout
+    sys.stdout = EscapingStream(stdout)  # names and titles from files reach the terminal escaped
     try:
         return args.run(args)
     except (UserError, ScenarioError, ReferenceError, ResultsError, TrialFailed, PlantBuildError,
@@ -596,6 +604,9 @@ def main(argv=None):
             ("simulate", "sweep") and "--resume" not in again.split() else ""
         print(f"\nilc-fmi: interrupted{hint}", file=sys.stderr)
         return 130
+    finally:
+        if isinstance(sys.stdout, EscapingStream):  # not replaced by a broken pipe's os.devnull
+            sys.stdout = stdout
 
 
 LOG_LEVELS = ("debug", "info", "warning", "error")
@@ -605,7 +616,7 @@ class _LogLines(logging.Formatter):
     """Information as it is; a warning or an error as `ilc-fmi: warning: ...`."""
 
     def format(self, record):
-        text = record.getMessage()
+        text = escaped(record.getMessage(), lines=True)
         return text if record.levelno < logging.WARNING else f"ilc-fmi: {record.levelname.lower()}: {text}"
 
 

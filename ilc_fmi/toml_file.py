@@ -2,8 +2,9 @@
 quoting of every string and key in the TOML files ilc-fmi writes (`toml_string`, `toml_key`).
 
 A file is read only when it is a regular file of at most `max_bytes`; it must be UTF-8 TOML whose
-tables and arrays nest at most MAX_DEPTH deep. Whatever is wrong ends in one exception of the
-caller's class with a one-line message that names the file.
+tables and arrays nest at most MAX_DEPTH deep and whose integers are TOML's, 64-bit (Python's parser reads
+any size, and an integer of 400 digits is beyond a float wherever a number is used). Whatever is wrong
+ends in one exception of the caller's class with a one-line message that names the file.
 """
 
 import re
@@ -21,6 +22,7 @@ MAX_DEPTH = 16
 BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 # TOML's short escapes; every other character below U+0020, and DEL, is written as \uXXXX
 _ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+INTEGERS = range(-(2**63), 2**63)  # TOML's integers: 64-bit signed
 
 
 def read_text(path, max_bytes, error):
@@ -47,9 +49,29 @@ def parse_toml(text, path, error):
         raise error(f"{path}: not valid TOML: {err}") from None
     except RecursionError:
         raise error(f"{path}: nested more than {MAX_DEPTH} tables or arrays deep") from None
+    except ValueError as err:  # an integer of more digits than Python converts
+        raise error(f"{path}: not valid TOML: {str(err).partition(':')[0]}") from None
     if _depth(spec) > MAX_DEPTH:
         raise error(f"{path}: nested more than {MAX_DEPTH} tables or arrays deep")
+    where = _big_integer(spec)
+    if where is not None:
+        raise error(f"{path}: {where}: an integer beyond TOML's 64-bit integers")
     return spec
+
+
+def _big_integer(value):
+    """The key (dotted, [k] for an array's item k from 1) of an integer in `value` beyond 64 bits, else None;
+    without recursion."""
+    stack = [(value, "")]
+    while stack:
+        item, where = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((child, f"{where}.{key}" if where else str(key)) for key, child in item.items())
+        elif isinstance(item, list):
+            stack.extend((child, f"{where}[{k + 1}]") for k, child in enumerate(item))
+        elif isinstance(item, int) and not isinstance(item, bool) and item not in INTEGERS:
+            return where
+    return None
 
 
 def _depth(value):
