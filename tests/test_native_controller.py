@@ -226,6 +226,8 @@ def _refusal(fmu, tmp_path, case):
             settings.update({"gamma": -1.0})
         if case == "bad per-joint gain":
             settings.update({"Kd[3]": float("nan")})
+        if case == "a Q-filter slower than the trial":
+            settings.update({"q_filter_cutoff": 1e-12})
         if case == "trial 1 without memory_in":
             settings.update(trial=1)
         if case == "missing memory":
@@ -252,6 +254,7 @@ REFUSALS = {  # case -> the call of the native FMU that refuses it
     "unknown value reference": "fmi2GetReal",
     "bad gain": "fmi2ExitInitializationMode",
     "bad per-joint gain": "fmi2ExitInitializationMode",
+    "a Q-filter slower than the trial": "fmi2ExitInitializationMode",
     "trial 1 without memory_in": "fmi2ExitInitializationMode",
     "missing memory": "fmi2ExitInitializationMode",
     "memory of another grid": "fmi2DoStep",

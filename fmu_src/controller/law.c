@@ -121,6 +121,12 @@ int law_trial_init(Trial *t, size_t n, double dt, const double *q_d, const doubl
         snprintf(msg, msg_size, "q_filter_cutoff = %s Hz must be below the Nyquist frequency %s Hz", cutoff, limit);
         return -1;
     }
+    /* As law.check_q_filter: below one period over the trial the filter's design loses every digit. */
+    if (g->q_filter_cutoff > 0.0 && n > 1 && g->q_filter_cutoff < 1.0 / ((double)(n - 1) * dt)) {
+        snprintf(msg, msg_size, "q_filter_cutoff = %g Hz must be at least one period over the trial (%.3g Hz), "
+                 "or 0 for no Q-filter", g->q_filter_cutoff, 1.0 / ((double)(n - 1) * dt));
+        return -1;
+    }
     if (g->q_filter_cutoff > 0.0 && n <= 3 * (Q_FILTER_ORDER + 1)) {
         snprintf(msg, msg_size, "the Q-filter needs more than %d samples, got %lu", 3 * (Q_FILTER_ORDER + 1),
                  (unsigned long)n);
