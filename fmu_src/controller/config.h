@@ -39,7 +39,10 @@ typedef struct {
     /* What the instance keeps, from instantiation on. */
     char *resources; /* the resources folder, with a trailing '/'; NULL when the host gave none */
     KeptReference kept;
-    /* From the end of initialization on; released by a reset. */
+    int initializing;         /* in initialization mode: reading an output computes sample 0 */
+    int prepared;             /* the trial below is made from the parameters as they are now */
+    /* From the end of initialization on (or from an output read in initialization mode); released by a
+       reset. */
     int initialized;          /* parameters are fixed */
     Gains gains;
     double *memory_in;        /* tau_ilc as read from memory_in, memory_rows x N_JOINTS; NULL in trial 0 */

@@ -3,7 +3,9 @@
  * the resampling, the Q-filter and the learning memory.
  *
  * Leaving initialization reads the reference and the memory, computes tau_id over the reference (or keeps
- * both from the last trial, when the file and the nominal model are the same) and sample 0; the first step
+ * both from the last trial, when the file and the nominal model are the same) and sample 0; reading an output
+ * in initialization mode does the same first, from the parameters and inputs set so far, as the model
+ * description's initial unknowns promise (a parameter set later makes it again); the first step
  * fixes the grid (the reference's own, or the reference resampled onto the host's step);
  * every step computes the sample at its communication point; terminate computes the last sample if no step
  * did and writes the next trial's tau_ilc.
@@ -162,7 +164,7 @@ static void release_run(ModelData *m) {
     free(m->grid_tau_id);
     m->memory_in = m->grid_q_d = m->grid_qd_d = m->grid_tau_id = NULL;
     m->memory_rows = 0;
-    m->initialized = m->grid_fixed = 0;
+    m->initialized = m->grid_fixed = m->prepared = 0;
 }
 
 static void forget_reference(ModelData *m) {
@@ -208,7 +210,7 @@ void model_set_start_values(ModelData *m) {
     m->norm_optimal.settled_start = BOOLEAN_VARIABLES[VR_NORM_OPTIMAL_SETTLED_START - VR_FIRST_BOOLEAN].start;
 }
 
-void model_enter_initialization(ModelData *m) { (void)m; /* nothing to prepare: no states */ }
+void model_enter_initialization(ModelData *m) { m->initializing = 1; }
 
 /* tau_id = rnea(q_d, qd_d, qdd_d, p_nominal) at each of n samples (eq. 4). */
 static double *inverse_dynamics(const ModelData *m, size_t n, const double *q, const double *qd, const double *qdd) {
@@ -324,14 +326,15 @@ static ModelStatus start_trial(ModelData *m, char *msg) {
                             m->kept.tau_id, tau_ilc, g, msg, MODEL_MESSAGE_SIZE);
     free(first_row);
     if (failed) return MODEL_ERROR;
-    compute(m, 0);
-    m->initialized = 1;
+    m->prepared = 1;
     return MODEL_OK;
 }
 
-ModelStatus model_exit_initialization(ModelData *m, char *msg) {
+/* The trial from the parameters as they are now, unless it was made from them already. */
+static ModelStatus prepare_trial(ModelData *m, char *msg) {
     const char *law = string_value(m, STRING_LAW);
     const int norm_optimal = strcmp(law, NORM_OPTIMAL_NAME) == 0;
+    if (m->prepared) return MODEL_OK;
     if (strcmp(law, "pd") != 0 && !norm_optimal)
         return error(msg, "law = \"%s\": this controller has the laws pd and " NORM_OPTIMAL_NAME " only; a user's "
                           "law needs the Python-backed ilc_controller.fmu", law);
@@ -341,6 +344,14 @@ ModelStatus model_exit_initialization(ModelData *m, char *msg) {
     if (start_trial(m, msg) == MODEL_OK) return MODEL_OK;
     release_run(m);
     return MODEL_ERROR;
+}
+
+ModelStatus model_exit_initialization(ModelData *m, char *msg) {
+    if (prepare_trial(m, msg) != MODEL_OK) return MODEL_ERROR;
+    compute(m, 0);
+    m->initializing = 0;
+    m->initialized = 1;
+    return MODEL_OK;
 }
 
 ModelStatus model_terminate(ModelData *m, char *msg) {
@@ -503,9 +514,22 @@ static ModelStatus check_access(Type type, const unsigned int vr[], size_t n, in
     return MODEL_OK;
 }
 
+/* Whether any of the value references is an output (tau, tau_id, tau_fb, tau_ilc, e follow q and qd). */
+static int any_output(const unsigned int vr[], size_t n) {
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (in_block(vr[i], SIGNAL_TAU * N_JOINTS, (N_SIGNALS - SIGNAL_TAU) * N_JOINTS)) return 1;
+    }
+    return 0;
+}
+
 ModelStatus model_get_real(ModelData *m, const unsigned int vr[], size_t n, double value[], char *msg) {
     size_t i;
     if (check_access(REAL, vr, n, 0, 0, msg) != MODEL_OK) return MODEL_ERROR;
+    if (m->initializing && any_output(vr, n)) { /* the outputs are initial unknowns: sample 0 of the inputs now */
+        if (prepare_trial(m, msg) != MODEL_OK) return MODEL_ERROR;
+        compute(m, 0);
+    }
     for (i = 0; i < n; i++) value[i] = *real_ref(m, vr[i]);
     return MODEL_OK;
 }
@@ -514,7 +538,10 @@ ModelStatus model_set_real(ModelData *m, const unsigned int vr[], size_t n, cons
                            int parameters_settable, char *msg) {
     size_t i;
     if (check_access(REAL, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
-    for (i = 0; i < n; i++) *real_ref(m, vr[i]) = value[i];
+    for (i = 0; i < n; i++) {
+        *real_ref(m, vr[i]) = value[i];
+        if (vr[i] >= SIGNAL_TAU * N_JOINTS) m->prepared = 0; /* a parameter: the trial is made again */
+    }
     return MODEL_OK;
 }
 
@@ -529,6 +556,7 @@ ModelStatus model_set_integer(ModelData *m, const unsigned int vr[], size_t n, c
                               int parameters_settable, char *msg) {
     size_t i;
     if (check_access(INTEGER, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
+    m->prepared = 0; /* a parameter: the trial is made again */
     for (i = 0; i < n; i++) *integer_ref(m, vr[i]) = value[i];
     return MODEL_OK;
 }
@@ -544,6 +572,7 @@ ModelStatus model_set_boolean(ModelData *m, const unsigned int vr[], size_t n, c
                               int parameters_settable, char *msg) {
     size_t i;
     if (check_access(BOOLEAN, vr, n, 1, parameters_settable, msg) != MODEL_OK) return MODEL_ERROR;
+    m->prepared = 0; /* a parameter: the trial is made again */
     for (i = 0; i < n; i++) *boolean_ref(m, vr[i]) = value[i] != 0;
     return MODEL_OK;
 }
@@ -569,6 +598,7 @@ ModelStatus model_set_string(ModelData *m, const unsigned int vr[], size_t n, co
         memcpy(copy, value[i], length + 1);
         free(m->strings[vr[i] - VR_FIRST_STRING]);
         m->strings[vr[i] - VR_FIRST_STRING] = copy;
+        m->prepared = 0;
     }
     return MODEL_OK;
 }

@@ -229,7 +229,9 @@ def reference_and_sampling(dt, duration, n):
 <li>Each <code>fmi2DoStep(t_n, h)</code> computes sample n from the inputs set before it (the
 measurement at t_n) and sets the outputs, which the arm applies during the next interval: one sample
 of computation delay, like a real sampled controller. Leaving initialization mode computes sample 0,
-so the first interval has a torque; <code>fmi2Terminate</code> computes the last sample if no step
+so the first interval has a torque; so does reading an output during initialization mode (the outputs
+are initial unknowns), from the parameters and inputs set until then, the values the first step at
+t = 0 gives; <code>fmi2Terminate</code> computes the last sample if no step
 did.</li>"""
 
 

@@ -19,9 +19,11 @@ Coupling and time:
   (e, tau_fb, tau = tau_ilc + tau_id + tau_fb) and sets the outputs, which the plant applies
   during the next interval: one sample of computation delay, like a sampled controller;
 - leaving initialisation mode computes sample 0 from the inputs, so the first interval has a
-  torque; terminate computes the sample at the final time if no step did, then (with
-  `memory_out` set) writes the next trial's tau_ilc on the trial's grid, which needs every sample
-  computed; a memory_in of another length than the trial's grid is refused at the first step;
+  torque; so does reading an output in initialisation mode (the outputs are initial unknowns), from
+  the parameters and inputs set so far (a parameter set later makes the trial again); terminate
+  computes the sample at the final time if no step did, then (with `memory_out` set) writes the
+  next trial's tau_ilc on the trial's grid, which needs every sample computed; a memory_in of
+  another length than the trial's grid is refused at the first step;
 - tau_id is computed once, for the whole reference, when initialisation mode ends (Remark 1), or
   at the first step on another grid; the last few of each are reused by later trials in the process.
 
@@ -259,6 +261,8 @@ class IlcController(Fmi2Slave):
         self._nominal_names = [v["name"] for v in variables if v["name"].startswith("nominal.")]
         self.p_nominal = np.array([start[name] for name in self._nominal_names], dtype=float)
         self._trial = None  # law.Trial, from the end of initialisation mode
+        self._initialising = False  # in initialisation mode: reading an output computes sample 0
+        self._prepared = None  # the trial made from the parameters as they are, in initialisation mode
         self._gains = None  # law.Gains, from the end of initialisation mode
         self._user_law = None  # an instance of the user's law (`law` = package.module:Class), or None for pd
         self._tau_ilc_in = None  # the memory read, on the grid of the trial that wrote it
@@ -304,6 +308,8 @@ class IlcController(Fmi2Slave):
 
     @_reports_errors
     def get_real(self, vrs):
+        if self._initialising and any(self._inputs_end <= vr < self._flat_signals.size for vr in vrs):
+            self._compute(0, self._prepared_trial())
         if vrs and min(vrs) >= 0 and max(vrs) < self._flat_signals.size:  # inputs and outputs: one indexing
             return self._flat_signals[vrs].tolist()
         self._check_access(vrs, setting=False)
@@ -316,6 +322,7 @@ class IlcController(Fmi2Slave):
         else:
             self._check_access(vrs, setting=True)
             super().set_real(vrs, values)
+            self._prepared = None
 
     def _checked(name):
         """pythonfmu's typed getter or setter `name`, behind _check_access."""
@@ -323,7 +330,10 @@ class IlcController(Fmi2Slave):
 
         @_reports_errors
         def checked(self, vrs, *values):
-            self._check_access(vrs, setting=name.startswith("set"))
+            setting = name.startswith("set")
+            self._check_access(vrs, setting)
+            if setting:
+                self._prepared = None
             return method(self, vrs, *values)
 
         return checked
@@ -344,7 +354,8 @@ class IlcController(Fmi2Slave):
             units.append(unit)
         root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
         # As ilc_fmi/controller/variables.py says: at a communication point no output depends on an input
-        # set there; the outputs are computed at the end of initialization from everything known then.
+        # set there; the outputs are computed in initialization mode (when read, and at its end) from everything
+        # known then.
         structure = root.find("ModelStructure")
         initial = structure.makeelement("InitialUnknowns", {})
         for unknown in structure.find("Outputs"):
@@ -354,7 +365,24 @@ class IlcController(Fmi2Slave):
         return root
 
     @_reports_errors
+    def enter_initialization_mode(self):
+        self._initialising = True
+
+    @_reports_errors
     def exit_initialization_mode(self):
+        self._trial = self._prepared_trial()
+        self._initialising, self._prepared = False, None
+        self._time = 0.0
+        self._compute(0)
+
+    def _prepared_trial(self):
+        """The trial of the parameters as they are now, with its gains, reference, memory and law; made again
+        only after a parameter was set."""
+        if self._prepared is None:
+            self._prepared = self._prepare_trial()
+        return self._prepared
+
+    def _prepare_trial(self):
         gains = law.Gains(
             Kp=self.Kp, Kd=self.Kd, gamma=self.gamma, gamma_weight=self.gamma_weight,
             tau_max=self.tau_max if self.tau_saturation else None, q_filter_cutoff=self.q_filter_cutoff,
@@ -376,13 +404,12 @@ class IlcController(Fmi2Slave):
         tau_ilc = np.zeros((len(ref), self.n_joints))
         if self._tau_ilc_in is not None:
             tau_ilc = self._tau_ilc_in if len(self._tau_ilc_in) == len(ref) else _first_row(self._tau_ilc_in, len(ref))
-        self._trial = law.Trial(ref.q_d, ref.qd_d, tau_id, tau_ilc, gains, ref.dt)
+        trial = law.Trial(ref.q_d, ref.qd_d, tau_id, tau_ilc, gains, ref.dt)
         if self.law == norm_optimal.NAME:
             norm_optimal.check_weights(self.Kp, self.norm_optimal_qe, self.norm_optimal_r)
         shipped = (user_law.SHIPPED, norm_optimal.NAME)
         self._user_law = None if self.law in shipped else user_law.load_law(self.law, gains, ref.dt)
-        self._time = 0.0
-        self._compute(0)
+        return trial
 
     @_reports_errors
     def do_step(self, current_time, step_size):
@@ -557,7 +584,7 @@ class IlcController(Fmi2Slave):
                 f"{self.model_data['casadi_version']}, this is casadi {ca.__version__}): {first}"
             ) from None
 
-    def _compute(self, n):
-        s = self._trial.sample(n, self.q, self.qd)
+    def _compute(self, n, trial=None):
+        s = (self._trial if trial is None else trial).sample(n, self.q, self.qd)
         self.e[:], self.tau_fb[:], self.tau[:] = s.e, s.tau_fb, s.tau
         self.tau_id[:], self.tau_ilc[:] = s.tau_id, s.tau_ilc

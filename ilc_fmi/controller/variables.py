@@ -44,7 +44,8 @@ _PATH = " (absolute, or relative to the host's working directory)"
 
 # At a communication point no output depends on an input set there: every output is computed from the
 # inputs given before the end of initialization or before fmi2DoStep, in that call. Both FMUs declare it
-# (ModelStructure: Outputs with no dependencies; the outputs are InitialUnknowns computed at initialization).
+# (ModelStructure: Outputs with no dependencies; the outputs are InitialUnknowns, computed when read in
+# initialization mode and when it ends).
 def _vector(n, stem, vr, unit, text, causality="parameter", start=0.0, minimum=None, suffix=""):
     fields = {
         "input": dict(variability="continuous"),
