@@ -232,3 +232,44 @@ def test_two_prefixed_copies_link_into_one_program_and_step_independently(fmus, 
         expected = _one_binary(fmus[fmu], description, vr, inputs, outputs, start, strings, step, tmp_path, name)
         np.testing.assert_allclose(values, expected, rtol=0, atol=1e-12)
     assert np.max(np.abs(left - right_values)) > 1e-3
+
+
+_BOTH_EDITIONS_HOST = r"""
+#include <stdio.h>
+const char *PREFIX2(fmi2GetVersion)(void);
+const char *PREFIX3(fmi3GetVersion)(void);
+int main(void) {
+    printf("%s %s\n", PREFIX2(fmi2GetVersion)(), PREFIX3(fmi3GetVersion)());
+    return 0;
+}
+"""
+
+
+def test_both_plant_editions_link_into_one_program_each_prefixed_with_its_model_identifier(fmus, sources, tmp_path):
+    """As a source-code importer does it: each FMU's sources compiled with its modelIdentifier_ as the function
+    prefix. The two editions have distinct identifiers, so no symbol of one is a symbol of the other."""
+    cc, nm = _compiler("gcc"), _compiler("nm")
+    identifiers = {fmu: read_model_description(str(fmus[fmu])).coSimulation.modelIdentifier
+                   for fmu in ("plant", "plant3")}
+    assert identifiers == {"plant": "iiwa14", "plant3": "iiwa14_fmi3"}
+    objects, defined = [], {}
+    for fmu, identifier in identifiers.items():
+        for name in _c_files(sources[fmu]):
+            obj = tmp_path / f"{fmu}_{name}.o"
+            subprocess.run([cc, "-std=c99", *WARNINGS, f"-D{_prefix_macro(fmu)}={identifier}_", "-I.", "-c", name,
+                            "-o", str(obj)], cwd=sources[fmu], check=True)
+            objects.append(str(obj))
+            listing = subprocess.run([nm, "-g", "--defined-only", str(obj)], capture_output=True, text=True,
+                                     check=True).stdout
+            defined.setdefault(fmu, set()).update(line.split()[-1] for line in listing.splitlines()
+                                                  if len(line.split()) == 3)
+    assert len(defined["plant"]) > 60 and len(defined["plant3"]) > 60
+    assert defined["plant"] & defined["plant3"] == set()
+    host = tmp_path / "both_editions.c"
+    host.write_text(_BOTH_EDITIONS_HOST)
+    program = tmp_path / "both_editions"
+    subprocess.run([cc, "-std=c99", *WARNINGS, f"-DPREFIX2(f)={identifiers['plant']}_##f",
+                    f"-DPREFIX3(f)={identifiers['plant3']}_##f", str(host), *objects, "-o", str(program), "-lm"],
+                   check=True)
+    completed = subprocess.run([str(program)], capture_output=True, text=True, timeout=60, check=True)
+    assert completed.stdout.split() == ["2.0", "3.0"]

@@ -77,7 +77,7 @@ def test_rebuilt_from_its_sources_gives_identical_outputs(plant_fmu3, tmp_path):
     shutil.rmtree(unzipped / "binaries")
     (tmp_path / "cmake").mkdir()
     build_platform_binary(unzipped, build_dir=tmp_path / "cmake")
-    assert (unzipped / "binaries" / "x86_64-linux" / "iiwa14.so").is_file()
+    assert (unzipped / "binaries" / "x86_64-linux" / "iiwa14_fmi3.so").is_file()
     rebuilt = simulate_fmu(str(unzipped), stop_time=0.3, output_interval=1e-3, start_values=START_3)
     original = simulate_fmu(str(plant_fmu3), stop_time=0.3, output_interval=1e-3, start_values=START_3)
     np.testing.assert_array_equal(rebuilt["q"], original["q"])
@@ -101,7 +101,8 @@ def slave(plant_fmu3, tmp_path):
 
     def make(start=None):
         log = Log()
-        fmu = FMU3Slave(guid=description.guid, unzipDirectory=unzipped, modelIdentifier="iiwa14", instanceName="p")
+        fmu = FMU3Slave(guid=description.guid, unzipDirectory=unzipped, modelIdentifier="iiwa14_fmi3",
+                         instanceName="p")
         fmu.instantiate(logMessage=log)
         fmu.enterInitializationMode(startTime=0.0)
         vr = {v.name: v.valueReference for v in description.modelVariables}

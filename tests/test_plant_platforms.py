@@ -37,7 +37,8 @@ def _tool(name):
 
 
 @pytest.mark.parametrize("edition, linux, windows", [("2.0", "linux64/iiwa14.so", "win64/iiwa14.dll"),
-                                                      ("3.0", "x86_64-linux/iiwa14.so", "x86_64-windows/iiwa14.dll")])
+                                                      ("3.0", "x86_64-linux/iiwa14_fmi3.so",
+                                                       "x86_64-windows/iiwa14_fmi3.dll")])
 def test_windows_binary_runs_under_wine_and_equals_linux(unzipped, unzipped3, tmp_path, edition, linux, windows):
     folder = unzipped if edition == "2.0" else unzipped3
     dll = folder / "binaries" / windows
@@ -81,7 +82,8 @@ def unzipped3(plant_fmu3, tmp_path_factory):
                                                    ("3.0", "aarch64-darwin", "arm64")])
 def test_darwin_binaries_are_mach_o_and_export_exactly_the_fmi_functions(unzipped, unzipped3, edition, folder, arch):
     """FMI 2.0's darwin64 is a universal binary with both slices; FMI 3.0 has a thin binary per folder."""
-    dylib = (unzipped if edition == "2.0" else unzipped3) / "binaries" / folder / "iiwa14.dylib"
+    identifier = "iiwa14" if edition == "2.0" else "iiwa14_fmi3"  # the binary is named by the model identifier
+    dylib = (unzipped if edition == "2.0" else unzipped3) / "binaries" / folder / f"{identifier}.dylib"
     _need(dylib, folder)
     prefix, count = ("_fmi2", FMI2_FUNCTIONS) if edition == "2.0" else ("_fmi3", FMI3_FUNCTIONS)
     nm, objdump = _tool("llvm-nm"), _tool("llvm-objdump")
@@ -96,7 +98,7 @@ def test_darwin_binaries_are_mach_o_and_export_exactly_the_fmi_functions(unzippe
     assert len(names) == count and all(name.startswith(prefix) for name in names), sorted(names)
     used = subprocess.run([objdump, "--macho", "--dylibs-used", f"--arch={arch}", str(dylib)], capture_output=True,
                           text=True, check=True).stdout.splitlines()[1:]
-    assert [line.split()[0] for line in used] == ["@rpath/iiwa14.dylib", "/usr/lib/libSystem.B.dylib"]
+    assert [line.split()[0] for line in used] == [f"@rpath/{identifier}.dylib", "/usr/lib/libSystem.B.dylib"]
 
 
 def test_cross_builds_are_reproducible(plant_fmu, tmp_path):

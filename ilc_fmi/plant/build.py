@@ -39,7 +39,7 @@ class Edition:
     platforms: dict[str, tuple[str, ...]]  # binaries/<platform> -> toolchain targets (two: a universal binary)
 
     def fmu_name(self, arm) -> str:
-        return f"{model_identifier(arm)}{self.suffix}"
+        return f"{arm.name}{self.suffix}"
 
     def source_files(self, arm) -> tuple[str, ...]:
         return (Path(self.plumbing).name, "instance.c", "model.c", "platform.c", "variables.c", f"{basename(arm)}.c")
@@ -120,9 +120,9 @@ def generate_sources(arm, edition: Edition = EDITIONS["2.0"], platforms=None) ->
     sources = {name: text.encode() for name, text in generate_dynamics_code(arm).items()}
     sources.update({path.name: path.read_bytes() for path in _wrapper_paths(edition)})
     sources["variables.c"] = variables_c(arm).encode()
-    guid = fmu_guid(dict(sources, **{"modelDescription.xml": description(arm, "{}", source_files)}),
-                    model_identifier(arm))
-    sources["variables.h"] = variables_h(arm, guid).encode()
+    identifier = model_identifier(arm, edition.fmi_version)
+    guid = fmu_guid(dict(sources, **{"modelDescription.xml": description(arm, "{}", source_files)}), identifier)
+    sources["variables.h"] = variables_h(arm, guid, identifier).encode()
     if edition.fmi_version == "3.0":
         sources["buildDescription.xml"] = build_description_xml(arm, source_files)
     files = {f"sources/{name}": data for name, data in sources.items()}
@@ -191,8 +191,8 @@ def build_plant_fmu(build_dir: Path, force: bool = False, fmi_version: str = "2.
 
     progress(f"generating the forward dynamics and the FMI {fmi_version} model description")
     files = generate_sources(arm, edition, built)
-    files.update(compile_binaries(edition, files, built, edition.source_files(arm), model_identifier(arm), cache_dir,
-                                  progress))
+    files.update(compile_binaries(edition, files, built, edition.source_files(arm),
+                                  model_identifier(arm, fmi_version), cache_dir, progress))
 
     write_zip(fmu, files)
     build_cache.record(fmu, stamp, digest)

@@ -89,7 +89,8 @@ def model_description3_xml(arm, token: str, source_files) -> bytes:
         "generationTool": f"ilc-fmi {VERSION}",
         "variableNamingConvention": "structured",
     })
-    common = {"modelIdentifier": model_identifier(arm), "canGetAndSetFMUState": "true", "canSerializeFMUState": "true"}
+    common = {"modelIdentifier": model_identifier(arm, "3.0"), "canGetAndSetFMUState": "true",
+              "canSerializeFMUState": "true"}
     etree.SubElement(root, "ModelExchange", dict(common, needsCompletedIntegratorStep="false"))
     etree.SubElement(root, "CoSimulation", dict(common, canHandleVariableCommunicationStepSize="true"))
 
@@ -115,7 +116,7 @@ def model_description3_xml(arm, token: str, source_files) -> bytes:
 def build_description_xml(arm, source_files) -> bytes:
     """sources/buildDescription.xml: how to compile the sources (FMI 3.0, section 2.5.1)."""
     root = etree.Element("fmiBuildDescription", fmiVersion="3.0")
-    configuration = etree.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier(arm))
+    configuration = etree.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier(arm, "3.0"))
     files = etree.SubElement(configuration, "SourceFileSet", language="C99")
     for name in source_files:
         etree.SubElement(files, "SourceFile", name=name)

@@ -155,9 +155,11 @@ def _physical_parameters(arm):
     return result
 
 
-def model_identifier(arm) -> str:
-    """The plant FMU's model identifier: the arm's name (iiwa14.fmu)."""
-    return arm.name
+def model_identifier(arm, fmi_version="2.0") -> str:
+    """The plant FMU's model identifier, which names its binaries: the arm's name (iiwa14.fmu), and for the FMI 3.0
+    edition the name of its file (iiwa14_fmi3.fmu), so that both editions' sources, each prefixed with its own
+    identifier as importers do, link into one program."""
+    return arm.name if fmi_version == "2.0" else f"{arm.name}_fmi3"
 
 
 def home_posture(arm) -> str:
