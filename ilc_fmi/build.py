@@ -18,6 +18,7 @@ from .arm import DEFAULT_ARM, load_arm
 from .arm import kinematics as kinematics_module
 from .controller import build_controller_fmu, build_native_controller_fmu
 from .plant import build_plant_fmu
+from .plant.build import start_on_reference
 from .reference_file import read_reference, write_reference
 
 BUILD_DIR = locations.default_build_dir()
@@ -121,9 +122,11 @@ def build_arm(build_dir, arm, echo=print):
     folder = arm_build_dir(build_dir, arm)
     reference_csv = build_reference(build_dir, echo, arm)
     plant_progress = lambda message: echo(f"plant: {message}")  # noqa: E731
-    plant_fmu = build_plant_fmu(folder, progress=plant_progress, arm=arm)
+    # the pair connected with every default starts on the controller's bundled reference
+    plant_arm = start_on_reference(arm, read_reference(reference_csv).q_d[0])
+    plant_fmu = build_plant_fmu(folder, progress=plant_progress, arm=plant_arm)
     # for other tools; the scenarios use FMI 2.0
-    plant_fmu3 = build_plant_fmu(folder, fmi_version="3.0", progress=plant_progress, arm=arm)
+    plant_fmu3 = build_plant_fmu(folder, fmi_version="3.0", progress=plant_progress, arm=plant_arm)
     controller_progress = lambda line: echo(f"controller: {line}")  # noqa: E731
     controller_fmu = build_controller_fmu(folder, reference_csv, progress=controller_progress, arm=arm)
     native_controller_fmu = build_native_controller_fmu(folder, reference_csv, progress=controller_progress, arm=arm)

@@ -69,6 +69,7 @@ class Arm:
     inertial_sets: dict  # name -> tuple[Link, ...] in the internal link frames; the first is the default
     sources: dict  # inertial set name -> its source text
     block_sources: dict  # "kinematics", "limits", "drive", "tool" -> source text
+    home_source: str = ""  # what home is when it is not the file's (a plant FMU built beside a reference)
 
     @property
     def n(self) -> int:

@@ -2,6 +2,7 @@
 iiwa14.fmu, iiwa14_fmi3.fmu): generate the sources, compile a binary per platform, pack the archive with
 the arm file as resources/arm.toml; cached by content and reproducible."""
 
+import dataclasses
 import hashlib
 import sys
 import tempfile
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import casadi
+import numpy as np
 
 from .. import binary_floor, build_cache, locations, toolchain
 from ..arm import DEFAULT_ARM, load_arm
@@ -90,7 +92,7 @@ def inputs_digest(arm, edition: Edition = EDITIONS["2.0"]) -> str:
     """Hash of everything the arm's FMU is made from: the arm file, the generators, the C wrapper, the FMI
     headers, CasADi's version, the compilers, their flags and the platforms built. Same digest, same FMU."""
     digest = hashlib.sha256()
-    digest.update(f"arm {arm.digest}\0".encode())
+    digest.update(f"arm {arm.digest}\0home {arm.home.tobytes().hex()} {arm.home_source}\0".encode())
     for path in _input_files(edition):
         if not path.is_file():
             raise PlantBuildError(f"missing build input {path.name} (looked in {path.parent})")
@@ -163,6 +165,13 @@ def compile_binaries(edition: Edition, files: dict[str, bytes], platforms, sourc
             data = slices[0] if len(slices) == 1 else toolchain.universal_binary(slices)
             binaries[f"binaries/{platform}/{name}{suffix}"] = data
     return binaries
+
+
+def start_on_reference(arm, q_d0):
+    """The arm with its home (the plant's default q0) the first sample q_d(0) of the reference a controller FMU
+    is built with, so that the pair connected with every default starts on it, with no kick."""
+    return dataclasses.replace(arm, home=np.array(q_d0, dtype=float),
+                               home_source="q_d(0), the first sample of the reference built with it")
 
 
 def build_plant_fmu(build_dir: Path, force: bool = False, fmi_version: str = "2.0", cache_dir=None,

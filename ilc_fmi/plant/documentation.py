@@ -3,6 +3,8 @@ each was tested, how to use it in fmpy, fmusim, Modelica tools and Simulink, the
 
 from html import escape
 
+import numpy as np
+
 from .. import toolchain
 from ..html_contents import contents_list
 from .variables import (
@@ -12,6 +14,7 @@ from .variables import (
     STOP_TIME,
     TYPES,
     array_variables,
+    home_posture,
     model_variables,
     vr_table,
 )
@@ -199,6 +202,7 @@ def documentation_html(arm, fmi_version: str = "2.0", platforms=("linux64",)) ->
                  f"Float64 arrays of {n}: input <code>tau</code>, outputs <code>q</code>, <code>qd</code>")
     vr = vr_table(n)
     steps_per_trial = round(9.8 / STEP_SIZE)
+    home_degrees = ", ".join(f"{np.degrees(q):.4g}" for q in arm.home).replace("-", "&minus;")
     darwin_note = ("FMI 2.0 has one macOS folder, <code>darwin64</code>; it holds a universal binary (x86_64 and "
                    "arm64) so that Intel and Apple-silicon Macs both load it natively." if fmi_version == "2.0" else
                    "FMI 3.0 has a folder per architecture: <code>x86_64-darwin</code> and "
@@ -240,7 +244,7 @@ disturbance, no torque limit.</p>
 
 <h2 id="use">Use</h2>
 <h3 id="start">Starting on the reference</h3>
-<p>The initial state is (<code>q0</code>, <code>qd0</code>), by default the home posture at rest. To start a
+<p>The initial state is (<code>q0</code>, <code>qd0</code>), by default {home_posture(arm)} at rest. To start a
 trial on a reference, set them to its first sample q_d(0), qd_d(0): the controller FMU
 <code>ilc_controller.fmu</code> of the same project lists its reference's under "Starting on the reference",
 and <code>ilc-fmi show SCENARIO</code> prints a scenario's, with the settled start (where the arm rests under
@@ -333,8 +337,8 @@ paper's 9.8 s trajectory). With no torque the arm falls from its home posture an
 fast: a host that runs the default experiment naively, such as the FMU Compliance Checker (explicit Euler at
 stop time / 500 in Model Exchange, zero input), stays finite over 1 s (2 ms steps), where over 9.8 s (20 ms
 steps) it diverged after 1.4 s.</p>
-<p>Model Exchange has no events. The initial state is (<code>q0</code>, <code>qd0</code>), by default the home
-posture (0, 20, 0, &minus;90, 0, 60, 0)&deg; at rest. Parameters are fixed: set them before
+<p>Model Exchange has no events. The initial state is (<code>q0</code>, <code>qd0</code>), by default
+{home_posture(arm)}, ({home_degrees})&deg;, at rest. Parameters are fixed: set them before
 <code>{v}ExitInitializationMode</code>. Values outside [min, max], NaN or infinite inputs and states are rejected
 with <code>{v}Error</code> and a message naming the variable. At the end of initialization every link must have a
 positive mass and an inertia tensor that a rigid body can have (positive definite, principal moments within the

@@ -164,6 +164,8 @@ def model_identifier(arm, fmi_version="2.0") -> str:
 
 def home_posture(arm) -> str:
     """How the default q0 is named: the paper's arm keeps the paper's words."""
+    if arm.home_source:
+        return arm.home_source
     return "the paper's home posture" if arm.name == "iiwa14" else f"the home posture of {arm.name}"
 
 
