@@ -268,10 +268,23 @@ A memory from another step size has another N and is refused at the first step, 
 naming both grids: start again from trial 0 with the new step.</p>"""
 
 
-def _pythonfmu_glibc() -> str:
-    """The glibc pythonfmu's Linux binary needs, as its symbol versions say."""
-    library = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-    return ".".join(map(str, binary_floor.glibc_floor(library.read_bytes())))
+def _pythonfmu_binary(platform, name) -> bytes:
+    return (Path(pythonfmu.__file__).parent / "resources" / "binaries" / platform / name).read_bytes()
+
+
+def _pythonfmu_linux_needs() -> str:
+    """What pythonfmu's Linux binary needs, as its symbol versions say: 'glibc 2.32 or newer and ... GLIBCXX_3.4.30'."""
+    floors = binary_floor.version_floors(_pythonfmu_binary("linux64", "libpythonfmu-export.so"))
+    glibc = ".".join(map(str, floors.pop("GLIBC")))
+    others = ", ".join(f"{interface}_{'.'.join(map(str, version))}" for interface, version in sorted(floors.items()))
+    return f"glibc {glibc} or newer and a libstdc++ and libgcc_s with {others}"
+
+
+def _pythonfmu_windows_imports() -> str:
+    """The DLLs pythonfmu's Windows binary imports but the Universal C Runtime's and kernel32."""
+    imports = binary_floor.pe_imports(_pythonfmu_binary("win64", "pythonfmu-export.dll"))
+    return ", ".join(f"<code>{dll}</code>" for dll in imports
+                     if dll != "kernel32.dll" and not dll.startswith("api-ms-win-crt-"))
 
 
 def index_html(model_description, model):
@@ -303,8 +316,11 @@ as a shared library),
 {pre(C_HOST_RECIPE)}
 {tested} in fmusim (ten full trials, exit status 0 each).</li>
 <li>Linux: <code>binaries/linux64</code> is pythonfmu's own build, which this project does not compile: it
-needs glibc {_pythonfmu_glibc()} or newer (read from its symbol versions), whatever the Python does.</li>
-<li>Windows: <code>binaries/win64</code> is pythonfmu's, with Python on <code>PATH</code>: {untested.lower()}.
+needs {_pythonfmu_linux_needs()} (GCC 12's libstdc++; read from its symbol versions), whatever the Python
+does.</li>
+<li>Windows: <code>binaries/win64</code> is pythonfmu's, with Python on <code>PATH</code>; it imports
+{_pythonfmu_windows_imports()} (the Visual C++ 2019 or later redistributable) besides the Universal C Runtime:
+{untested.lower()}.
 macOS: no binary.</li>
 </ul>
 
