@@ -39,7 +39,8 @@ typedef struct {
     /* What the instance keeps, from instantiation on. */
     char *resources; /* the resources folder, with a trailing '/'; NULL when the host gave none */
     KeptReference kept;
-    int initializing;         /* in initialization mode: reading an output computes sample 0 */
+    /* Initialization mode. */
+    int initializing;         /* in it: reading an output computes sample 0 */
     int prepared;             /* the trial below is made from the parameters as they are now */
     /* From the end of initialization on (or from an output read in initialization mode); released by a
        reset. */
