@@ -108,7 +108,9 @@ def _arm_fmu(args):
     out = Path(args.out)
     if out.suffix != ".fmu":
         raise UserError(f"{out}: the FMU's file name must end in .fmu")
-    fmu = build_plant_fmu(arm_build_dir(args.build_dir, arm), fmi_version="3.0" if args.fmi == "3" else "2.0",
+    # beside the arm's build, not in it: the build's plant starts on its reference, this one at the arm's home
+    fmu = build_plant_fmu(arm_build_dir(args.build_dir, arm) / "alone",
+                          fmi_version="3.0" if args.fmi == "3" else "2.0",
                           progress=lambda message: LOG.info(f"plant: {message}"), arm=arm)
     if out.resolve() != fmu.resolve():
         shutil.copyfile(fmu, out)

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
+from ilc_fmi.arm import load_arm
 from ilc_fmi.cli import main
 
 TWO_LINK = Path(__file__).with_name("arms") / "two_link.toml"
@@ -41,5 +42,10 @@ def test_arm_fmu_writes_the_plant_fmu_of_an_arm_file(tmp_path, monkeypatch, caps
         assert main(["arm", "fmu", str(TWO_LINK), "--out", name, "--fmi", fmi, "--build-dir", str(build)]) == 0
         md = read_model_description(name)
         assert (md.fmiVersion, md.modelName) == (f"{fmi}.0", "two_link")
+        q0 = [v for v in md.modelVariables if v.name.startswith("q0")]
+        starts = [float(x) for v in q0 for x in str(v.start).split()]
+        assert starts == list(load_arm(TWO_LINK).home)  # the arm's home, not a reference's start
+    # built apart from the FMUs `ilc-fmi build` makes for the arm, whose plant starts on their reference
+    assert sorted(p.name for p in (build / "arms" / "two_link").glob("*.fmu")) == []
     assert main(["arm", "fmu", str(TWO_LINK), "--out", "two_link.zip", "--build-dir", str(build)]) == 1
     assert "must end in .fmu" in capsys.readouterr().err
