@@ -2,6 +2,7 @@
 iiwa14.fmu, iiwa14_fmi3.fmu): generate the sources, compile a binary per platform, pack the archive with
 the arm file as resources/arm.toml; cached by content and reproducible."""
 
+import dataclasses
 import hashlib
 import sys
 import tempfile
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import casadi
+import numpy as np
 
 from .. import binary_floor, build_cache, locations, toolchain
 from ..arm import DEFAULT_ARM, load_arm
@@ -39,7 +41,7 @@ class Edition:
     platforms: dict[str, tuple[str, ...]]  # binaries/<platform> -> toolchain targets (two: a universal binary)
 
     def fmu_name(self, arm) -> str:
-        return f"{model_identifier(arm)}{self.suffix}"
+        return f"{arm.name}{self.suffix}"
 
     def source_files(self, arm) -> tuple[str, ...]:
         return (Path(self.plumbing).name, "instance.c", "model.c", "platform.c", "variables.c", f"{basename(arm)}.c")
@@ -90,7 +92,7 @@ def inputs_digest(arm, edition: Edition = EDITIONS["2.0"]) -> str:
     """Hash of everything the arm's FMU is made from: the arm file, the generators, the C wrapper, the FMI
     headers, CasADi's version, the compilers, their flags and the platforms built. Same digest, same FMU."""
     digest = hashlib.sha256()
-    digest.update(f"arm {arm.digest}\0".encode())
+    digest.update(f"arm {arm.digest}\0home {arm.home.tobytes().hex()} {arm.home_source}\0".encode())
     for path in _input_files(edition):
         if not path.is_file():
             raise PlantBuildError(f"missing build input {path.name} (looked in {path.parent})")
@@ -120,9 +122,9 @@ def generate_sources(arm, edition: Edition = EDITIONS["2.0"], platforms=None) ->
     sources = {name: text.encode() for name, text in generate_dynamics_code(arm).items()}
     sources.update({path.name: path.read_bytes() for path in _wrapper_paths(edition)})
     sources["variables.c"] = variables_c(arm).encode()
-    guid = fmu_guid(dict(sources, **{"modelDescription.xml": description(arm, "{}", source_files)}),
-                    model_identifier(arm))
-    sources["variables.h"] = variables_h(arm, guid).encode()
+    identifier = model_identifier(arm, edition.fmi_version)
+    guid = fmu_guid(dict(sources, **{"modelDescription.xml": description(arm, "{}", source_files)}), identifier)
+    sources["variables.h"] = variables_h(arm, guid, identifier).encode()
     if edition.fmi_version == "3.0":
         sources["buildDescription.xml"] = build_description_xml(arm, source_files)
     files = {f"sources/{name}": data for name, data in sources.items()}
@@ -165,6 +167,13 @@ def compile_binaries(edition: Edition, files: dict[str, bytes], platforms, sourc
     return binaries
 
 
+def start_on_reference(arm, q_d0):
+    """The arm with its home (the plant's default q0) the first sample q_d(0) of the reference a controller FMU
+    is built with, so that the pair connected with every default starts on it, with no kick."""
+    return dataclasses.replace(arm, home=np.array(q_d0, dtype=float),
+                               home_source="q_d(0), the first sample of the reference built with it")
+
+
 def build_plant_fmu(build_dir: Path, force: bool = False, fmi_version: str = "2.0", cache_dir=None,
                     progress=_progress, arm=DEFAULT_ARM) -> Path:
     """Build the plant FMU of `arm` (a name, a path or an Arm), `build_dir/<arm>.fmu` (FMI 2.0) or
@@ -191,8 +200,8 @@ def build_plant_fmu(build_dir: Path, force: bool = False, fmi_version: str = "2.
 
     progress(f"generating the forward dynamics and the FMI {fmi_version} model description")
     files = generate_sources(arm, edition, built)
-    files.update(compile_binaries(edition, files, built, edition.source_files(arm), model_identifier(arm), cache_dir,
-                                  progress))
+    files.update(compile_binaries(edition, files, built, edition.source_files(arm),
+                                  model_identifier(arm, fmi_version), cache_dir, progress))
 
     write_zip(fmu, files)
     build_cache.record(fmu, stamp, digest)
