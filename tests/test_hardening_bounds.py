@@ -238,12 +238,10 @@ def test_escaping_turns_every_control_character_into_its_escape_and_keeps_printa
     assert escaped("a\nb\tc", lines=True) == "a\nb\tc" and escaped("a\nb") == "a\\x0ab"
 
 
-def test_arm_show_prints_titles_set_and_joint_names_escaped(tmp_path, capsys):
+def test_arm_show_prints_titles_and_joint_names_escaped(tmp_path, capsys):
     osc = "\u009d0;pwned\u009c"  # C1 OSC ... ST: sets a terminal's title; TOML and the arm reader allow it
     text = TWO_LINK.read_text(encoding="utf-8").replace('title = "Synthetic', f'title = "{osc}Synthetic', 1)
     text = text.replace('name = "j1"', f'name = "j1{osc}"', 1)
-    sets = [line for line in text.splitlines() if line.startswith("[inertial_sets.")]
-    text = text.replace(sets[0], '[inertial_sets."a\\u001b]0;pwned\\u0007"]', 1)
     path = tmp_path / "two_link.toml"
     path.write_text(text, encoding="utf-8")
     assert main(["arm", "show", str(path)]) == 0
@@ -252,7 +250,15 @@ def test_arm_show_prints_titles_set_and_joint_names_escaped(tmp_path, capsys):
     for shown in (out, listing):
         assert not any(c in shown for c in C0_C1_DEL if c not in "\n"), shown
         assert "\\x9d0;pwned\\x9cSynthetic" in shown and "j1\\x9d0;pwned\\x9c" in shown
-        assert "inertial set a\\x1b]0;pwned\\x07 (the default)" in shown
+
+
+def test_a_set_name_with_an_escape_sequence_is_refused_naming_it_escaped(tmp_path, capsys):
+    text = TWO_LINK.read_text(encoding="utf-8")
+    sets = [line for line in text.splitlines() if line.startswith("[inertial_sets.")]
+    path = tmp_path / "two_link.toml"
+    path.write_text(text.replace(sets[0], '[inertial_sets."a\\u001b]0;pwned\\u0007"]', 1), encoding="utf-8")
+    line = one_line_error(capsys, ["arm", "show", path])
+    assert "a set's name is a letter or _" in line and "a\\x1b]0;pwned\\x07" in line, line
 
 
 def test_an_error_line_holds_no_control_character(tmp_path, capsys, monkeypatch):

@@ -253,9 +253,8 @@ def _inertial_sets(check, raw, n, frames):
     sets, sources = {}, {}
     for name, entry in raw.items():
         if not SET_NAME.fullmatch(name):
-            shown = repr(name[:64]) + ("..." if len(name) > 64 else "")
             check.fail("inertial_sets", f"a set's name is a letter or _, then letters, digits and _ (at most 64), "
-                       f"has {shown}")
+                       f"has {shown(name)}")
         where = f"inertial_sets.{name}"
         check.keys(entry, {"source", "frame", "links"}, where)
         sources[name] = check.text(entry, "source", f"{where}.source")
