@@ -281,3 +281,27 @@ def test_thousands_of_locked_joints_are_one_warning_line(tmp_path, capsys, monke
     assert len(warnings) == 1 and len(warnings[0]) < 400, warnings
     assert "joints f0 (continuous), f1 (continuous)," in warnings[0]
     assert f"f9 (continuous) ... and {count - 10} more are off the chain: locked at 0" in warnings[0]
+
+
+def test_the_measured_route_names_no_private_folder_when_a_trial_fails(monkeypatch):
+    from ilc_fmi.analysis import measured
+
+    class FailingMaster:
+        def __init__(self, scenario, time):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def run_trial(self, trial, parameters, progress, start):
+            raise TrialFailed(trial, 9.8, f"controller: {parameters['memory_out']}: not written, Singular matrix")
+
+    monkeypatch.setattr(measured, "Master", FailingMaster)
+    monkeypatch.setattr(measured, "trial_start", lambda scenario, reference, memory: None)
+    reference = SimpleNamespace(time=np.arange(4) * 1e-3)
+    with pytest.raises(TrialFailed) as failed:
+        measured.measured_responses(None, reference, "reference.csv", np.zeros((4, 2)))
+    assert failed.value.message == "controller: the identification's next.npy: not written, Singular matrix"

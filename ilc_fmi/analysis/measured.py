@@ -10,6 +10,7 @@ nonlinearity that the pulses would stir differently in every trial, so it is swi
 the native one, on a shared 2-core machine).
 """
 
+import os
 import tempfile
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import numpy as np
 from .. import results
 from ..controller.memory import read_memory, write_memory
 from ..initial_state import trial_start
-from ..master import Master
+from ..master import Master, TrialFailed
 
 TRIAL = 1  # the trial index every identification trial runs as (trial 0 reads no memory)
 UNQUANTISED = {"plant.encoder_resolution": "0"}
@@ -38,16 +39,22 @@ def measured_responses(scenario, reference, reference_path, pulses, echo=lambda 
     out = []
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-analyze-") as work, Master(scenario, reference.time) as master:
         work = Path(work)
-        zero = work / "zero.npy"
-        write_memory(zero, np.zeros((samples, n)))
-        start = trial_start(scenario, reference, str(zero))
-        echo("measured: the trial without pulses ...")
-        base_update, base_fb = _run(master, reference, reference_path, zero, work / "next.npy", start)
-        for j in range(n):
-            echo(f"measured: pulses in joint {j + 1} ...")
-            memory = np.zeros((samples, n))
-            memory[:, j] = pulses[:, j]
-            write_memory(work / "pulses.npy", memory)
-            update, fb = _run(master, reference, reference_path, work / "pulses.npy", work / "next.npy", start)
-            out.append((update - base_update, base_fb - fb))
+        try:
+            zero = work / "zero.npy"
+            write_memory(zero, np.zeros((samples, n)))
+            start = trial_start(scenario, reference, str(zero))
+            echo("measured: the trial without pulses ...")
+            base_update, base_fb = _run(master, reference, reference_path, zero, work / "next.npy", start)
+            for j in range(n):
+                echo(f"measured: pulses in joint {j + 1} ...")
+                memory = np.zeros((samples, n))
+                memory[:, j] = pulses[:, j]
+                write_memory(work / "pulses.npy", memory)
+                update, fb = _run(master, reference, reference_path, work / "pulses.npy", work / "next.npy", start)
+                out.append((update - base_update, base_fb - fb))
+        except TrialFailed as err:  # the controller names its memories: not the private folder they are in
+            message = err.message
+            for folder in {work, work.resolve()}:
+                message = message.replace(f"{folder}{os.sep}", "the identification's ")
+            raise TrialFailed(err.trial, err.time, message) from None
     return out
