@@ -59,11 +59,22 @@ def _joint_model(axis):
     return pin.JointModelRevoluteUnaligned(np.asarray(axis, dtype=float))
 
 
+def _file_frames(arm):
+    """Per link, the placement of the frame the file gives its inertials in, in the frame of its joint:
+    for standard DH TransZ(d) TransX(a) RotX(alpha), standard frame i at the link's far end."""
+    raw = _raw(arm)
+    if raw["convention"] != "standard-dh":
+        return [pin.SE3.Identity()] * arm.n
+    return [pin.SE3(np.eye(3), np.array([joint["a"], 0, joint["d"]]))
+            * pin.SE3(pin.utils.rotate("x", np.radians(joint["alpha_deg"])), np.zeros(3)) for joint in raw["joints"]]
+
+
 def build_model(p, arm=IIWA):
-    """The arm with the inertials, armature, point-mass payload and gravity vector of `p` (inertials in the
-    frame of each joint, as the FMU's parameters are), joints placed by the arm file's numbers."""
+    """The arm with the inertials, armature, point-mass payload and gravity vector of `p` (inertials and payload
+    offset in the arm file's frames, as the FMU's parameters are), joints placed by the arm file's numbers."""
     P = layout(arm)
     parts, _ = _fixed_parts(arm)
+    frames = _file_frames(arm)
     model = pin.Model()
     joint = 0
     for i, (placement, axis) in enumerate(parts):
@@ -71,8 +82,8 @@ def build_model(p, arm=IIWA):
         xx, yy, zz, xy, xz, yz = (p[block][i] for block in P.inertia)
         inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
         com = np.array([p[P.com_x][i], p[P.com_y][i], p[P.com_z][i]])
-        model.appendBodyToJoint(joint, pin.Inertia(p[P.mass][i], com, inertia), pin.SE3.Identity())
-    payload = tool_in_last_joint(arm) + p[P.payload_position]
+        model.appendBodyToJoint(joint, pin.Inertia(p[P.mass][i], com, inertia), frames[i])
+    payload = tool_in_last_joint(arm) + frames[-1].rotation @ p[P.payload_position]
     model.appendBodyToJoint(joint, pin.Inertia(p[P.payload_mass], payload, np.zeros((3, 3))), pin.SE3.Identity())
     model.armature = p[P.armature].copy()
     model.gravity.linear = p[P.gravity].copy()
@@ -83,26 +94,6 @@ def tool_in_last_joint(arm):
     """The file's tool point in the frame of the last joint (for standard DH: past that link's fixed part)."""
     _, after = _fixed_parts(arm)
     return after.act(np.array(_raw(arm)["tool"]["xyz"], dtype=float))
-
-
-def file_inertials(arm, name):
-    """(mass, com, inertia) per link of the inertial set `name`, moved by Pinocchio from the frame the file
-    gives them in into the frame of each joint."""
-    raw = _raw(arm)
-    links = []
-    moves = [pin.SE3.Identity()] * arm.n
-    if raw["convention"] == "standard-dh":
-        moves = []
-        for joint in raw["joints"]:
-            moves.append(pin.SE3(np.eye(3), np.array([joint["a"], 0, joint["d"]]))  # TransZ(d) TransX(a) ...
-                         * pin.SE3(pin.utils.rotate("x", np.radians(joint["alpha_deg"])), np.zeros(3)))  # ... RotX
-    for link, move in zip(raw["inertial_sets"][name]["links"], moves):
-        xx, yy, zz, xy, xz, yz = link["inertia"]
-        inertia = pin.Inertia(link["mass"], np.array(link["com"], dtype=float),
-                              np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
-        moved = move.act(inertia)
-        links.append((moved.mass, moved.lever, moved.inertia))
-    return links
 
 
 def friction(qd, p, arm=IIWA):

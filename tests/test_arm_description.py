@@ -3,10 +3,15 @@ checks of the reader, and the iiwa's parameters kept as they were."""
 
 from pathlib import Path
 
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
+
 import numpy as np
 import pinocchio as pin
 import pytest
-from pinocchio_reference import aba, build_model, file_inertials, random_states, rnea, tool_point
+from pinocchio_reference import aba, build_model, random_states, rnea, tool_point
 from shipped_arms import SHIPPED
 
 from ilc_fmi.arm import ArmError, load_arm
@@ -60,18 +65,18 @@ def test_kinematics_and_dynamics_equal_pinocchio(name):
 
 
 @pytest.mark.parametrize("name", ARMS)
-def test_file_inertials_move_into_the_joint_frames_as_pinocchio_moves_them(name):
-    """Standard DH gives a link's inertials at the link's far end: the reader moves them as Pinocchio does."""
+def test_the_parameters_are_the_files_numbers(name):
+    """Every inertial parameter is the number the file writes, in the file's own frame (standard DH: at the
+    link's far end), not one moved into an internal frame: the dynamics move them, as Pinocchio does above."""
     arm = load_arm(ARMS[name])
     at = layout(arm)
-    for name in arm.inertial_sets:
+    raw = tomllib.loads(arm.data.decode())
+    for name, entry in raw["inertial_sets"].items():
         p = parameter_vector(arm, name)
-        for i, (mass, com, inertia) in enumerate(file_inertials(arm, name)):
-            assert p[at.mass][i] == pytest.approx(mass, abs=1e-15)
-            np.testing.assert_allclose([p[at.com_x][i], p[at.com_y][i], p[at.com_z][i]], com, rtol=0, atol=1e-12)
-            ours = [p[block][i] for block in at.inertia]
-            np.testing.assert_allclose(ours, [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1],
-                                              inertia[0, 2], inertia[1, 2]], rtol=0, atol=1e-12)
+        for i, link in enumerate(entry["links"]):
+            assert p[at.mass][i] == link["mass"]
+            assert [p[at.com_x][i], p[at.com_y][i], p[at.com_z][i]] == link["com"]
+            assert [p[block][i] for block in at.inertia] == link["inertia"]
 
 
 def test_the_iiwa_parameter_vector_keeps_its_names_and_order():

@@ -142,44 +142,41 @@ static double det3(double a[3][3]) {
            a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
 }
 
-/* Whether the symmetric a is positive semi-definite (all principal minors >= -eps), or definite (> 0). */
-static int positive(double a[3][3], double eps, int definite) {
-    int r, c;
-    if (definite) { /* Sylvester: the leading principal minors */
-        return a[0][0] > 0.0 && a[0][0] * a[1][1] - a[0][1] * a[1][0] > 0.0 && det3(a) > 0.0;
-    }
-    for (r = 0; r < 3; r++) {
-        if (a[r][r] < -eps) return 0;
-        for (c = r + 1; c < 3; c++) {
-            if (a[r][r] * a[c][c] - a[r][c] * a[c][r] < -eps * eps) return 0;
-        }
-    }
-    return det3(a) >= -eps * eps * eps;
+/* Whether the symmetric a is positive definite (Sylvester: its leading principal minors are positive). */
+static int positive_definite(double a[3][3]) {
+    return a[0][0] > 0.0 && a[0][0] * a[1][1] - a[0][1] * a[1][0] > 0.0 && det3(a) > 0.0;
 }
 
+/* How far the principal moments (a, b, c) may break the triangle inequality a + b >= c, relative to the trace:
+   rounding, not a body. The same tolerance as the arm file reader's (TRIANGLE_TOLERANCE in
+   ilc_fmi/arm/description.py), so that every arm file it accepts initialises. */
+#define TRIANGLE_TOLERANCE 1e-9
+
 /* A rigid body's mass is positive and its inertia about the centre of mass I is positive definite, with
-   principal moments that satisfy the triangle inequality. The latter holds exactly when
-   S = tr(I)/2 E - I (the body's second moment of mass) is positive semi-definite. */
+   principal moments that satisfy the triangle inequality. The smallest eigenvalue of S = tr(I)/2 E - I (the
+   body's second moment of mass) is (a + b - c)/2 for the principal moments a <= b <= c, so the inequality
+   holds within the tolerance exactly when S + TRIANGLE_TOLERANCE tr(I)/2 E is positive definite. */
 static ModelStatus check_link(const ModelData *m, int i, char *msg) {
     const double mass = m->p[P_MASS + i];
-    double I[3][3], S[3][3];
+    double I[3][3], S[3][3], trace;
     int r, c;
     if (!(mass > 0.0)) {
         snprintf(msg, MODEL_MESSAGE_SIZE, "link %d: mass[%d] = %g kg must be positive", i + 1, i + 1, mass);
         return MODEL_ERROR;
     }
     link_inertia(m, i, I);
-    if (!positive(I, 0.0, 1)) {
+    if (!positive_definite(I)) {
         snprintf(msg, MODEL_MESSAGE_SIZE,
                  "link %d: the inertia tensor (I_xx[%d], I_yy[%d], I_zz[%d], I_xy[%d], I_xz[%d], I_yz[%d]) = "
                  "(%g, %g, %g, %g, %g, %g) kg.m2 is not positive definite",
                  i + 1, i + 1, i + 1, i + 1, i + 1, i + 1, i + 1, I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]);
         return MODEL_ERROR;
     }
+    trace = I[0][0] + I[1][1] + I[2][2];
     for (r = 0; r < 3; r++) {
-        for (c = 0; c < 3; c++) S[r][c] = (r == c ? 0.5 * (I[0][0] + I[1][1] + I[2][2]) : 0.0) - I[r][c];
+        for (c = 0; c < 3; c++) S[r][c] = (r == c ? 0.5 * (1.0 + TRIANGLE_TOLERANCE) * trace : 0.0) - I[r][c];
     }
-    if (!positive(S, 1e-12 * (I[0][0] + I[1][1] + I[2][2]), 0)) {
+    if (!positive_definite(S)) {
         snprintf(msg, MODEL_MESSAGE_SIZE,
                  "link %d: the principal moments of the inertia tensor (I_xx[%d], I_yy[%d], I_zz[%d], I_xy[%d], "
                  "I_xz[%d], I_yz[%d]) = (%g, %g, %g, %g, %g, %g) kg.m2 violate the triangle inequality "

@@ -1,9 +1,9 @@
 """Read and check an arm description file (arms/NAME.toml) and bring its joints into one internal form.
 
 Whatever the file's convention (modified DH, standard DH, URDF-style origin and axis), joint i becomes a
-fixed placement (rotation, origin) in the frame of link i-1 followed by a rotation by q_i about a unit axis,
-and every link's inertials are given in that link's own frame. Every problem in a file is one line naming
-the file and the field (ArmError).
+fixed placement (rotation, origin) in the frame of link i-1 followed by a rotation by q_i about a unit axis.
+The inertials stay in the file's frames (`Arm.inertial_frames` places those in the internal ones). Every
+problem in a file is one line naming the file and the field (ArmError).
 """
 
 import hashlib
@@ -17,6 +17,9 @@ MAX_JOINTS = 12
 MAX_ARM_BYTES = 1 << 20
 CONVENTIONS = ("modified-dh", "standard-dh", "urdf")
 Z_AXIS = (0.0, 0.0, 1.0)
+# How far principal moments a <= b <= c may break a + b >= c, relative to the trace: rounding, not a body. The plant
+# FMU's C check (TRIANGLE_TOLERANCE in fmu_src/plant/model.c) uses the same, so every arm accepted here initialises.
+TRIANGLE_TOLERANCE = 1e-9
 _TOP_KEYS = {"name", "title", "convention", "gravity", "sources", "tool", "joints", "inertial_sets"}
 _DH_KEYS = {"a", "alpha_deg", "d", "theta_offset_deg"}
 _URDF_KEYS = {"xyz", "rpy", "axis"}
@@ -66,7 +69,11 @@ class Arm:
     armature: np.ndarray  # reflected rotor inertia, kg m^2
     damping: np.ndarray  # viscous joint friction, N m s/rad
     coulomb: np.ndarray  # Coulomb friction, N m
-    inertial_sets: dict  # name -> tuple[Link, ...] in the internal link frames; the first is the default
+    inertial_sets: dict  # name -> tuple[Link, ...] as the file gives them; the first is the default
+    # Per link, (rotation, origin) of the file's frame of link i in its internal frame (standard DH: standard
+    # frame i, at the link's far end); None where they coincide (modified DH, URDF). The dynamics move the
+    # inertials and the payload position from the file's frames, so that parameters keep the file's numbers.
+    inertial_frames: tuple | None
     sources: dict  # inertial set name -> its source text
     block_sources: dict  # "kinematics", "limits", "drive", "tool" -> source text
 
@@ -186,13 +193,12 @@ def _inertia(check, values, field):
     if eigenvalues[0] <= 0:
         check.fail(field, f"must be positive definite, has eigenvalues {eigenvalues.tolist()}")
     a, b, c = eigenvalues
-    tolerance = 1e-9 * (a + b + c)
-    if a + b < c - tolerance:
+    if a + b - c <= -TRIANGLE_TOLERANCE * (a + b + c):
         check.fail(field, f"breaks the triangle inequality of principal moments {eigenvalues.tolist()}")
     return inertia
 
 
-def _inertial_sets(check, raw, n, frames):
+def _inertial_sets(check, raw, n):
     if not isinstance(raw, dict) or not raw:
         check.fail("inertial_sets", "needs at least one named set ([inertial_sets.NAME])")
     sets, sources = {}, {}
@@ -212,9 +218,6 @@ def _inertial_sets(check, raw, n, frames):
             com = check.vector(link, "com", f"{field}.com")
             inertia = _inertia(check, check.vector(link, "inertia", f"{field}.inertia", length=6),
                                f"{field}.inertia")
-            if frames is not None:  # standard DH: from standard frame i into link i's internal frame
-                rotation, origin = frames[i]
-                com, inertia = rotation @ com + origin, rotation @ inertia @ rotation.T
             parsed.append(Link(mass, com, inertia))
         sets[name] = tuple(parsed)
     return sets, sources
@@ -286,11 +289,12 @@ def check_arm(path, spec: dict, data: bytes) -> Arm:
     names = [joint.name for joint in joints]
     if len(set(names)) != n:
         check.fail("joints", f"joint names must differ, has {names}")
-    inertial_sets, set_sources = _inertial_sets(check, spec.get("inertial_sets"), n, frames)
+    inertial_sets, set_sources = _inertial_sets(check, spec.get("inertial_sets"), n)
     return Arm(
         name=name, title=check.text(spec, "title", "title", default=name), convention=convention, path=Path(path),
         data=data, digest=hashlib.sha256(data).hexdigest(), joints=tuple(joints), tool=tool_xyz,
         gravity=check.number(spec, "gravity", "gravity", default=9.81, positive=True),
-        inertial_sets=inertial_sets, sources=set_sources, block_sources=block_sources, **_limits(check, raws, n),
+        inertial_sets=inertial_sets, inertial_frames=None if frames is None else tuple(frames), sources=set_sources,
+        block_sources=block_sources, **_limits(check, raws, n),
     )
 

@@ -19,15 +19,26 @@ from .parameters import layout
 
 
 def _links(arm, p):
-    """Per-link (mass, centre of mass, inertia about the centre of mass) from `p`."""
+    """Per-link (mass, centre of mass, inertia about the centre of mass) in the internal link frames, from `p`,
+    which gives them in the arm file's frames."""
     at = layout(arm)
     links = []
     for i in range(arm.n):
         xx, yy, zz, xy, xz, yz = (p[block][i] for block in at.inertia)
         inertia = ca.vertcat(ca.horzcat(xx, xy, xz), ca.horzcat(xy, yy, yz), ca.horzcat(xz, yz, zz))
         com = ca.vertcat(p[at.com_x][i], p[at.com_y][i], p[at.com_z][i])
+        if arm.inertial_frames is not None:
+            rotation, origin = (ca.DM(part) for part in arm.inertial_frames[i])
+            com, inertia = rotation @ com + origin, rotation @ inertia @ rotation.T
         links.append((p[at.mass][i], com, inertia))
     return links
+
+
+def _payload_offset(arm, p):
+    """The payload's position from the tool point in the last internal frame; `p` gives it along the axes of
+    the file's frame n."""
+    offset = p[layout(arm).payload_position]
+    return offset if arm.inertial_frames is None else ca.DM(arm.inertial_frames[-1][0]) @ offset
 
 
 def friction_torque(arm, qd, p):
@@ -53,7 +64,7 @@ def rnea(arm, q, qd, qdd, p):
     placements = [joint_placement(arm, i) for i in range(n_joints)]
     rotations = [ca.DM(placements[i][0]) @ joint_rotation(arm, i, q[i]) for i in range(n_joints)]
     links = _links(arm, p)
-    payload_point = ca.vertcat(*arm.tool) + p[at.payload_position]
+    payload_point = ca.vertcat(*arm.tool) + _payload_offset(arm, p)
 
     # Outward pass: velocities and accelerations; the base accelerates against gravity and may turn
     # with the angular acceleration base_alpha about its horizontal axes (its angular velocity, which

@@ -22,9 +22,9 @@ class Parameter:
 
 LINK_FIELDS = [
     ("mass", "kg", "Mass"),
-    ("com_x", "m", "Centre of mass x in the link frame"),
-    ("com_y", "m", "Centre of mass y in the link frame"),
-    ("com_z", "m", "Centre of mass z in the link frame"),
+    ("com_x", "m", "Centre of mass x in the arm file's frame of the link"),
+    ("com_y", "m", "Centre of mass y in the arm file's frame of the link"),
+    ("com_z", "m", "Centre of mass z in the arm file's frame of the link"),
     ("I_xx", "kg.m2", "Inertia about the centre of mass, xx"),
     ("I_yy", "kg.m2", "Inertia about the centre of mass, yy"),
     ("I_zz", "kg.m2", "Inertia about the centre of mass, zz"),
@@ -43,7 +43,7 @@ def _scalars(n):
     return [
         Parameter("coulomb_velocity", "rad/s", "Velocity scale of the smooth (tanh) Coulomb friction"),
         Parameter("payload_mass", "kg", "Point-mass payload"),
-        Parameter("payload_x", "m", f"Payload position from the tool point along x{n}"),
+        Parameter("payload_x", "m", f"Payload position from the tool point along x{n} (the arm file's frame {n})"),
         Parameter("payload_y", "m", f"Payload position from the tool point along y{n}"),
         Parameter("payload_z", "m", f"Payload position from the tool point along z{n}"),
         Parameter("gravity_x", "m/s2", "Gravity vector in the base frame, x"),

@@ -28,6 +28,7 @@ import numpy as np
 from lxml import etree
 
 from ..files import read_regular_file
+from .description import TRIANGLE_TOLERANCE  # the arm file reader's, so what import writes reads back
 
 MAX_BYTES = 64 * 1024 * 1024  # URDFs with every xacro expanded are a few hundred kB
 MAX_JOINTS = 12
@@ -35,7 +36,6 @@ MOVABLE = ("revolute", "continuous")
 KNOWN_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 NAME = re.compile(r"[a-z0-9_]+")
 PSD_TOLERANCE = 1e-12  # relative: a principal moment this far below 0 is CAD rounding
-TRIANGLE_TOLERANCE = 1e-9  # relative to the trace, as the arm file reader checks it
 
 
 class UrdfError(ValueError):

@@ -9,11 +9,6 @@ for trial k + 1 (files in the working directory); both FMUs are reset between tr
 
 import sys
 
-try:
-    import tomllib
-except ImportError:  # Python 3.10
-    import tomli as tomllib
-
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -40,14 +35,10 @@ def joints(vr, stem):
     return [vr[f"{stem}[{i}]"] for i in range(1, n_joints + 1)]
 
 
-# Start the arm on the reference (its first row, bundled in the controller), with the drive inertia of
-# the real arm (from the plant's arm file) that the controller's nominal model does not know: that is what
-# learning makes up for.
+# Start the arm on the reference (its first row, bundled in the controller); the plant carries the rest of its
+# arm file (armature, friction), which the controller's nominal model does not know: learning makes up for it.
 q_d0 = np.loadtxt(f"{c_dir}/resources/reference.csv", delimiter=",", skiprows=1, max_rows=1)[1:n_joints + 1]
-with open(f"{p_dir}/resources/arm.toml", "rb") as arm_file:
-    armature = [joint.get("armature", 0.0) for joint in tomllib.load(arm_file)["joints"]]
 start = dict(zip(joints(p_vr, "q0"), q_d0))
-start.update(zip(joints(p_vr, "armature"), armature))
 measured, torque = joints(p_vr, "q") + joints(p_vr, "qd"), joints(p_vr, "tau")
 inputs, output, error = joints(c_vr, "q") + joints(c_vr, "qd"), joints(c_vr, "tau"), joints(c_vr, "e")
 

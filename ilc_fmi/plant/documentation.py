@@ -170,6 +170,15 @@ SECTIONS = (("use", "Use", 2), ("start", "Starting on the reference", 3), ("plat
             ("sources", "Sources", 2), ("variables", "Variables", 2))
 
 
+def _inertial_frame(arm) -> str:
+    if arm.convention == "standard-dh":
+        return ("standard DH: frame <i>i</i> at the far end of link <i>i</i>, after its d, a and alpha; the model "
+                "moves them into the joint's frame itself")
+    if arm.convention == "modified-dh":
+        return "modified DH: Craig's frame <i>i</i> of joint <i>i</i>"
+    return "URDF: the child link's frame of joint <i>i</i>"
+
+
 def _kinematics(arm) -> str:
     """The model's kinematics in words, for the arm's convention."""
     n, tool = arm.n, arm.tool
@@ -232,9 +241,10 @@ def documentation_html(arm, fmi_version: str = "2.0", platforms=("linux64",)) ->
 <p>An FMI {fmi_version} FMU for Model Exchange and Co-Simulation of the rigid-body dynamics of the {n}-joint
 {escape(arm.title)}, made from the arm file <code>resources/arm.toml</code> (<code>{name}</code>). Input: joint
 torques. Outputs and continuous states: joint angles q and velocities qd ({interface}). With its parameters left
-at their start values it is the nominal arm: the inertial set <code>{escape(arm.default_set)}</code>, no friction,
-no armature, no payload, gravity {arm.gravity:g} m/s&sup2; along &minus;z of the base, no
-disturbance, no torque limit.</p>
+at their start values it is the arm file's arm: the inertial set <code>{escape(arm.default_set)}</code>, the file's
+armature and viscous and Coulomb friction per joint, no payload, gravity {arm.gravity:g} m/s&sup2; along &minus;z
+of the base, no disturbance, no torque limit. The FMU holds no scenario's values: a scenario sets its own as
+parameters when it instantiates the FMU.</p>
 
 {contents_list(SECTIONS)}
 
@@ -257,8 +267,9 @@ Runtime on Windows, libSystem on macOS). {darwin_note}</p>
 
 <h2 id="model">Model</h2>
 <p>{_kinematics(arm)} The
-inertial parameters of link <i>i</i> (mass, centre of mass and inertia about the centre of mass, in frame
-<i>i</i>) are FMU parameters, as are armature, friction, payload and the gravity vector.</p>
+inertial parameters of link <i>i</i> (mass, centre of mass and inertia about the centre of mass) are FMU
+parameters, in the arm file's own frame of link <i>i</i> and with its numbers ({_inertial_frame(arm)}), as are
+armature, friction, payload and the gravity vector.</p>
 <pre>
 M(q) qdd + C(q, qd) qd + G(q, g_eff) + tau_f(qd) = tau_a
 

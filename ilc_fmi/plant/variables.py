@@ -143,7 +143,8 @@ def _joints(n, stem, block, **fields):
 
 
 def _physical_parameters(arm):
-    nominal = parameter_vector(arm)
+    # the arm file's own values: its first inertial set, its armature and friction
+    nominal = parameter_vector(arm, armature=arm.armature, damping=arm.damping, coulomb=arm.coulomb)
     result = []
     for k, parameter in enumerate(layout(arm).parameters):
         stem = parameter.name.split("[")[0]
