@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 from ilc_fmi.arm import load_arm
 from ilc_fmi.arm.dynamics import dynamics_functions
-from ilc_fmi.arm.parameters import parameter_vector
+from ilc_fmi.arm.parameters import file_parameter_vector
 from ilc_fmi.plant import build_plant_fmu
 
 TEST_ARMS = Path(__file__).with_name("arms")
@@ -27,13 +27,13 @@ def arm_fmu(request, build_dir):
 
 def _torque(arm):
     """A constant torque: the gravity at home plus a push of 1 % of the rated torque on every joint."""
-    p = parameter_vector(arm)
+    p = file_parameter_vector(arm)
     gravity = np.array(dynamics_functions(arm)["generalized_gravity"](arm.home, p)).ravel()
     return gravity + 0.01 * np.asarray(arm.tau_max)
 
 
 def _casadi_motion(arm, tau, times):
-    fd, p, n = dynamics_functions(arm)["forward_dynamics"], parameter_vector(arm), arm.n
+    fd, p, n = dynamics_functions(arm)["forward_dynamics"], file_parameter_vector(arm), arm.n  # the FMU's defaults
 
     def rhs(_, x):
         return np.concatenate([x[n:], np.array(fd(x[:n], x[n:], tau, p)).ravel()])

@@ -4,6 +4,11 @@ an inertia the arm file reader accepts initialises."""
 
 from pathlib import Path
 
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
+
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
@@ -11,7 +16,6 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from ilc_fmi.arm import load_arm
-from ilc_fmi.arm.parameters import parameter_vector
 from ilc_fmi.plant import build_plant_fmu
 
 TEST_ARMS = Path(__file__).with_name("arms")
@@ -195,12 +199,16 @@ def test_the_c_check_and_the_reader_draw_the_triangle_line_at_the_same_place(dis
     assert _initialises(disk_fmu, inertia) == reader_accepts
 
 
-@pytest.mark.parametrize("name", ["two_link"])
-def test_a_standard_dh_plant_starts_at_the_files_inertials(tmp_path, name):
-    """For standard DH too the parameters are the file's numbers (not moved into an internal frame)."""
-    arm = load_arm(TEST_ARMS / f"{name}.toml")
+def test_a_standard_dh_plant_starts_at_the_files_own_numbers(tmp_path):
+    """For standard DH too every link and joint parameter starts at the number the file writes, in its frame."""
+    arm = load_arm(TEST_ARMS / "two_link.toml")
+    raw = tomllib.loads(arm.data.decode())
     fmu_path = build_plant_fmu(tmp_path / "build", arm=arm, progress=lambda message: None)
-    variables = {v.name: v for v in read_model_description(fmu_path).modelVariables}
-    p = parameter_vector(arm, armature=arm.armature, damping=arm.damping, coulomb=arm.coulomb)
-    assert float(variables["com_x[1]"].start) == -0.15 == p[0 * arm.n + arm.n]
-    assert float(variables["I_xx[1]"].start) == 0.02495
+    start = {v.name: float(v.start) for v in read_model_description(fmu_path).modelVariables if v.type == "Real"
+             and v.start is not None}
+    for i, (link, joint) in enumerate(zip(raw["inertial_sets"]["nominal"]["links"], raw["joints"]), start=1):
+        assert start[f"mass[{i}]"] == link["mass"]
+        assert [start[f"com_{axis}[{i}]"] for axis in "xyz"] == link["com"]
+        assert [start[f"{stem}[{i}]"] for stem in ("I_xx", "I_yy", "I_zz", "I_xy", "I_xz", "I_yz")] == link["inertia"]
+        assert [start[f"{stem}[{i}]"] for stem in ("armature", "damping", "coulomb")] == [
+            joint["armature"], joint["damping"], joint["coulomb"]]

@@ -143,6 +143,12 @@ def parameter_vector(
     return p
 
 
+def file_parameter_vector(arm):
+    """The parameter vector the arm file itself gives: its first inertial set, its armature and friction (the
+    plant FMU's start values)."""
+    return parameter_vector(arm, armature=arm.armature, damping=arm.damping, coulomb=arm.coulomb)
+
+
 def link_values(arm, inertial_set):
     """{parameter name: value} of an inertial set's link parameters (masses, centres of mass, inertias):
     what naming the set in a scenario sets. ValueError for an unknown set."""

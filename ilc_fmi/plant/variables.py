@@ -13,7 +13,7 @@ from functools import cache
 
 import numpy as np
 
-from ..arm.parameters import joint_layout, layout, parameter_vector
+from ..arm.parameters import file_parameter_vector, joint_layout, layout
 
 PLATFORM_SINES = 32  # sinusoids per axis of the platform acceleration
 
@@ -143,8 +143,7 @@ def _joints(n, stem, block, **fields):
 
 
 def _physical_parameters(arm):
-    # the arm file's own values: its first inertial set, its armature and friction
-    nominal = parameter_vector(arm, armature=arm.armature, damping=arm.damping, coulomb=arm.coulomb)
+    nominal = file_parameter_vector(arm)
     result = []
     for k, parameter in enumerate(layout(arm).parameters):
         stem = parameter.name.split("[")[0]
