@@ -349,7 +349,8 @@ posture (0, 20, 0, &minus;90, 0, 60, 0)&deg; at rest. Parameters are fixed: set 
 <code>{v}ExitInitializationMode</code>. Values outside [min, max], NaN or infinite inputs and states are rejected
 with <code>{v}Error</code> and a message naming the variable. At the end of initialization every link must have a
 positive mass and an inertia tensor that a rigid body can have (positive definite, principal moments within the
-triangle inequality); otherwise <code>{v}ExitInitializationMode</code> returns <code>{v}Error</code> naming the
+triangle inequality up to 1e-9 of their sum, the arm file reader's tolerance: every arm file it accepts
+initialises); otherwise <code>{v}ExitInitializationMode</code> returns <code>{v}Error</code> naming the
 link and its parameters. A state or acceleration that becomes non-finite (the arm driven far beyond its limits)
 returns <code>{v}Discard</code>: the step is not taken, the values stay those of the last successful time, and
 <code>{v}Terminate</code> may follow, as the standard allows after a discard (after <code>{v}Error</code> only
