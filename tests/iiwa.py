@@ -17,6 +17,11 @@ def parameter_vector(*args, **kwargs):
     return _parameters.parameter_vector(IIWA, *args, **kwargs)
 
 
+def file_parameter_vector(**terms):
+    """The iiwa file's own parameters: the plant FMU's start values."""
+    return _parameters.file_parameter_vector(IIWA, **terms)
+
+
 def dynamics_functions():
     return _dynamics.dynamics_functions(IIWA)
 

@@ -58,7 +58,7 @@ def test_interface_and_parameters_follow_the_design(plant_fmu):
     for name, unit in units.items():
         assert (variables[name].unit or variables[name].declaredType.unit) == unit
 
-    nominal = P.parameter_vector("drake")
+    nominal = P.file_parameter_vector()  # the arm file's drake set, armature and friction
     for parameter, value in zip(P.PARAMETERS, nominal):
         v = variables[parameter.name]
         assert (v.causality, v.unit, v.description) == ("parameter", parameter.unit, parameter.description)

@@ -119,7 +119,7 @@ def test_dynamics_see_the_effective_gravity(plant_instance):
     try:
         for t in (0.0, 1.3, 4.2):
             g_eff = sample(fmu, G_EFF, [t])[0]
-            p = P.parameter_vector("drake", gravity=g_eff)
+            p = P.file_parameter_vector(gravity=g_eff)
             expected = np.array(fd(X0[:7], X0[7:], TAU, p)).ravel()
             np.testing.assert_allclose(derivatives(fmu, t, X0, TAU)[7:], expected, rtol=1e-12, atol=1e-12)
     finally:
@@ -134,7 +134,7 @@ def test_co_simulation_evaluates_the_disturbance_at_the_stage_times(plant_instan
     fd = dynamics_functions()["forward_dynamics"]
 
     def rhs(t, x):
-        p = P.parameter_vector("drake", gravity=sample(me, G_EFF, [t])[0])
+        p = P.file_parameter_vector(gravity=sample(me, G_EFF, [t])[0])
         return np.concatenate([x[7:], np.array(fd(x[:7], x[7:], TAU, p)).ravel()])
 
     step, steps = 0.01, 20

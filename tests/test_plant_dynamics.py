@@ -69,11 +69,11 @@ def test_me_derivatives_match_pinocchio(plant_instance, name):
         fmu.freeInstance()
 
 
-def test_default_parameters_are_the_nominal_arm(plant_instance):
+def test_default_parameters_are_the_arm_files(plant_instance):
     fmu = plant_instance("cs")
     try:
         values = fmu.getReal([fmu.vr[parameter.name] for parameter in P.PARAMETERS])
-        np.testing.assert_array_equal(values, P.parameter_vector("drake"))
+        np.testing.assert_array_equal(values, P.file_parameter_vector())
         np.testing.assert_array_equal(fmu.getReal([fmu.vr[f"q[{i}]"] for i in JOINTS]), ROBOT.home)
         np.testing.assert_array_equal(fmu.getReal([fmu.vr[f"qd[{i}]"] for i in JOINTS]), np.zeros(7))
     finally:
@@ -82,7 +82,7 @@ def test_default_parameters_are_the_nominal_arm(plant_instance):
 
 
 def test_saturation_clamps_the_applied_torque(plant_instance):
-    p = P.parameter_vector("drake")
+    p = P.file_parameter_vector()  # the plant's defaults
     model = build_model(p)
     q, qd = ROBOT.home, np.full(7, 0.1)
     tau = 2.0 * ROBOT.tau_max * np.array([1, -1, 1, -1, 1, -1, 0.25])
@@ -120,7 +120,7 @@ def reference_solution(p, x0, tau, times):
 
 def test_cs_torque_step_matches_solve_ivp(plant_instance):
     """A torque step from rest at home: the FMU's RK4 converges to the tight-tolerance solution at 4th order."""
-    p = P.parameter_vector("drake")
+    p = P.file_parameter_vector()  # the plant's defaults
     gravity = np.array(dynamics_functions()["generalized_gravity"](ROBOT.home, p)).ravel()
     tau = gravity + np.array([4.0, 8.0, 3.0, 5.0, 1.0, 1.5, 0.5])
     step, stop_time = 0.005, 0.4

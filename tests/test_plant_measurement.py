@@ -113,7 +113,7 @@ def test_joint_zero_offset_moves_the_dynamics_not_the_reading(plant_instance):
     finally:
         close(fmu)
     fd = dynamics_functions()["forward_dynamics"]
-    expected = np.array(fd(x0[:7] + offset, x0[7:], TAU, P.parameter_vector("drake"))).ravel()
+    expected = np.array(fd(x0[:7] + offset, x0[7:], TAU, P.file_parameter_vector())).ravel()
     np.testing.assert_allclose(dx[7:], expected, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(reported, x0[:7])
 
@@ -160,5 +160,5 @@ def test_rocking_turns_the_base_and_friction_changes_per_trial(plant_instance):
     finally:
         close(fmu)
     assert abs(np.linalg.norm(g_eff) - 9.81) < 1e-9 and abs(g_eff[2] + 9.81) > 1e-9  # gravity turned, not scaled
-    rigid = np.array(fd(x0[:7], x0[7:], TAU, P.parameter_vector("drake", gravity=g_eff))).ravel()
+    rigid = np.array(fd(x0[:7], x0[7:], TAU, P.file_parameter_vector(gravity=g_eff))).ravel()
     assert np.abs(dx[7:] - rigid).max() > 1e-4  # and the base's angular acceleration acts on the links

@@ -143,10 +143,10 @@ def parameter_vector(
     return p
 
 
-def file_parameter_vector(arm):
+def file_parameter_vector(arm, **terms):
     """The parameter vector the arm file itself gives: its first inertial set, its armature and friction (the
-    plant FMU's start values)."""
-    return parameter_vector(arm, armature=arm.armature, damping=arm.damping, coulomb=arm.coulomb)
+    plant FMU's start values); `terms` as parameter_vector's (gravity=...) change the others."""
+    return parameter_vector(arm, armature=arm.armature, damping=arm.damping, coulomb=arm.coulomb, **terms)
 
 
 def link_values(arm, inertial_set):
