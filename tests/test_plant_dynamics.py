@@ -120,7 +120,7 @@ def reference_solution(p, x0, tau, times):
 
 def test_cs_torque_step_matches_solve_ivp(plant_instance):
     """A torque step from rest at home: the FMU's RK4 converges to the tight-tolerance solution at 4th order."""
-    p = P.file_parameter_vector()  # the plant's defaults
+    p = P.parameter_vector("drake")  # the rigid arm, no armature: it moves far enough for the order to show
     gravity = np.array(dynamics_functions()["generalized_gravity"](ROBOT.home, p)).ravel()
     tau = gravity + np.array([4.0, 8.0, 3.0, 5.0, 1.0, 1.5, 0.5])
     step, stop_time = 0.005, 0.4
@@ -128,7 +128,7 @@ def test_cs_torque_step_matches_solve_ivp(plant_instance):
     reference = reference_solution(p, x0, tau, np.arange(round(stop_time / step) + 1) * step)
     errors = {}
     for n in (1, 2, 4):
-        fmu = plant_instance("cs", {"n_substeps": n})
+        fmu = plant_instance("cs", {"n_substeps": n, **start_values(p)})
         try:
             errors[n] = np.max(np.abs(simulate_cs(fmu, tau, stop_time, step) - reference))
         finally:
