@@ -212,3 +212,26 @@ def test_a_standard_dh_plant_starts_at_the_files_own_numbers(tmp_path):
         assert [start[f"{stem}[{i}]"] for stem in ("I_xx", "I_yy", "I_zz", "I_xy", "I_xz", "I_yz")] == link["inertia"]
         assert [start[f"{stem}[{i}]"] for stem in ("armature", "damping", "coulomb")] == [
             joint["armature"], joint["damping"], joint["coulomb"]]
+
+
+@pytest.mark.parametrize("edition", ["2.0", "3.0"])
+def test_the_plant_pages_fmpy_recipe_runs_as_written(plant_fmu, plant_fmu3, tmp_path, edition):
+    """The fmpy block of the FMU's own page, run as it stands beside the FMU: it prints a finite joint angle."""
+    import html
+    import re
+    import shutil
+    import subprocess
+    import sys
+    import zipfile
+
+    fmu = plant_fmu if edition == "2.0" else plant_fmu3
+    with zipfile.ZipFile(fmu) as z:
+        page = z.read("documentation/index.html").decode()
+    blocks = [html.unescape(b) for b in re.findall(r"<pre>(.*?)</pre>", page, re.S) if "simulate_fmu" in b]
+    assert len(blocks) == 1
+    shutil.copy(fmu, tmp_path / fmu.name)
+    done = subprocess.run([sys.executable, "-c", blocks[0]], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-1000:]
+    printed = [float(v) for v in done.stdout.replace("[", " ").replace("]", " ").split()]
+    assert printed and np.all(np.isfinite(printed))
