@@ -61,13 +61,14 @@ def build_host(out_dir: Path, windows: bool, source: Path = HOST_SOURCE) -> Path
 
 
 def swing_torques(seconds: float) -> np.ndarray:
-    """The computed torque (the nominal arm's RNEA) of a 0.5 Hz 1 - cos swing of every joint about the home
-    posture, one row per step of STEP: an open-loop profile that moves the default plant gently."""
+    """The computed torque (the default plant's RNEA: the arm file's values) of a 0.5 Hz 1 - cos swing of every
+    joint about the home posture, one row per step of STEP: an open-loop profile that moves the default plant
+    gently."""
     import iiwa as P
     from iiwa import IIWA, dynamics_functions
 
     rnea = dynamics_functions()["rnea"]
-    p = P.parameter_vector("drake")
+    p = P.file_parameter_vector()
     t = (np.arange(round(seconds / STEP)) + 0.5) * STEP
     amplitude, w = np.array([0.3, 0.3, 0.2, 0.3, 0.2, 0.3, 0.3]), 2 * np.pi * 0.5
     q = IIWA.home + amplitude * (1 - np.cos(w * t))[:, None]

@@ -20,7 +20,7 @@ START_2 = {"tau[2]": 30.0, "tau[4]": -10.0, "tau_saturation": True, "tau_max[2]"
 START_3 = {"tau": [0.0, 30.0, 0.0, -10.0, 0.0, 0.0, 0.0], "tau_saturation": True,
            "tau_max": [320.0, 20.0, 176.0, 176.0, 110.0, 40.0, 40.0], "platform_accel_rms": 0.5,
            "platform_tilt_max": 0.02, "seed": 7, "trial": 2, "payload_mass": 2.0,
-           "damping": [0.0, 0.0, 1.5, 0.0, 0.0, 0.0, 0.0]}
+           "damping": [0.5, 0.5, 1.5, 0.5, 0.5, 0.5, 0.5]}  # START_2's: damping[3] set, the others the file's
 
 
 def test_fmpy_validation_finds_no_problems(plant_fmu3):
