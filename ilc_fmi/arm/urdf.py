@@ -31,7 +31,17 @@ from ..printed import names
 from ..suggest import did_you_mean
 from ..toml_file import toml_string
 from . import posture
-from .description import MAX_ANGLE, MAX_AXIS, MAX_DRIVE, MAX_INERTIA, MAX_LENGTH, MAX_MASS, unit_axis, within
+from .description import (
+    MAX_ANGLE,
+    MAX_AXIS,
+    MAX_DRIVE,
+    MAX_INERTIA,
+    MAX_LENGTH,
+    MAX_MASS,
+    TRIANGLE_TOLERANCE,  # the arm file reader's, so what import writes reads back
+    unit_axis,
+    within,
+)
 from .description import Joint as InternalJoint
 
 MAX_BYTES = 64 * 1024 * 1024  # URDFs with every xacro expanded are a few hundred kB
@@ -40,7 +50,6 @@ MOVABLE = ("revolute", "continuous")
 KNOWN_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 NAME = re.compile(r"[a-z0-9_]+")
 PSD_TOLERANCE = 1e-12  # relative: a principal moment this far below 0 is CAD rounding
-TRIANGLE_TOLERANCE = 1e-9  # relative to the trace, as the arm file reader checks it
 DEGREE_DIGITS = 9  # decimals of the limits in degrees
 HOME_DIGITS = 6  # decimals of the home posture in degrees
 

@@ -173,6 +173,15 @@ SECTIONS = (("use", "Use", 2), ("start", "Starting on the reference", 3), ("plat
             ("sources", "Sources", 2), ("variables", "Variables", 2))
 
 
+def _inertial_frame(arm) -> str:
+    if arm.convention == "standard-dh":
+        return ("standard DH: frame <i>i</i> at the far end of link <i>i</i>, after its d, a and alpha; the model "
+                "moves them into the joint's frame itself")
+    if arm.convention == "modified-dh":
+        return "modified DH: Craig's frame <i>i</i> of joint <i>i</i>"
+    return "URDF: the child link's frame of joint <i>i</i>"
+
+
 def _kinematics(arm) -> str:
     """The model's kinematics in words, for the arm's convention."""
     n, tool = arm.n, arm.tool
@@ -236,9 +245,10 @@ def documentation_html(arm, fmi_version: str = "2.0", platforms=("linux64",)) ->
 <p>An FMI {fmi_version} FMU for Model Exchange and Co-Simulation of the rigid-body dynamics of the {n}-joint
 {escape(arm.title)}, made from the arm file <code>resources/arm.toml</code> (<code>{name}</code>). Input: joint
 torques. Outputs and continuous states: joint angles q and velocities qd ({interface}). With its parameters left
-at their start values it is the nominal arm: the inertial set <code>{escape(arm.default_set)}</code>, no friction,
-no armature, no payload, gravity {arm.gravity:g} m/s&sup2; along &minus;z of the base, no
-disturbance, no torque limit.</p>
+at their start values it is the arm file's arm: the inertial set <code>{escape(arm.default_set)}</code>, the file's
+armature and viscous and Coulomb friction per joint, no payload, gravity {arm.gravity:g} m/s&sup2; along &minus;z
+of the base, no disturbance, no torque limit. The FMU holds no scenario's values: a scenario sets its own as
+parameters when it instantiates the FMU.</p>
 
 {contents_list(SECTIONS)}
 
@@ -261,8 +271,9 @@ Runtime on Windows, libSystem on macOS). {darwin_note}</p>
 
 <h2 id="model">Model</h2>
 <p>{_kinematics(arm)} The
-inertial parameters of link <i>i</i> (mass, centre of mass and inertia about the centre of mass, in frame
-<i>i</i>) are FMU parameters, as are armature, friction, payload and the gravity vector.</p>
+inertial parameters of link <i>i</i> (mass, centre of mass and inertia about the centre of mass) are FMU
+parameters, in the arm file's own frame of link <i>i</i> and with its numbers ({_inertial_frame(arm)}), as are
+armature, friction, payload and the gravity vector.</p>
 <pre>
 M(q) qdd + C(q, qd) qd + G(q, g_eff) + tau_f(qd) = tau_a
 
@@ -342,7 +353,8 @@ steps) it diverged after 1.4 s.</p>
 <code>{v}ExitInitializationMode</code>. Values outside [min, max], NaN or infinite inputs and states are rejected
 with <code>{v}Error</code> and a message naming the variable. At the end of initialization every link must have a
 positive mass and an inertia tensor that a rigid body can have (positive definite, principal moments within the
-triangle inequality), or mass 0 and a positive semi-definite inertia tensor (a frame, or a lumped inertia);
+triangle inequality up to 1e-9 of their sum, the arm file reader's tolerance: every arm file it accepts
+initialises), or mass 0 and a positive semi-definite inertia tensor (a frame, or a lumped inertia);
 otherwise <code>{v}ExitInitializationMode</code> returns <code>{v}Error</code> naming the
 link and its parameters. A state or acceleration that becomes non-finite (the arm driven far beyond its limits)
 returns <code>{v}Discard</code>: the step is not taken, the values stay those of the last successful time, and
