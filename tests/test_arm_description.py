@@ -168,6 +168,7 @@ links = [
 
 
 def test_a_link_without_mass_is_accepted_where_the_mass_matrix_stays_positive_definite(tmp_path):
+    from ilc_fmi.arm.description import internal_bodies
     from ilc_fmi.arm.posture import mass_matrix
 
     path = tmp_path / "two_link.toml"
@@ -178,7 +179,7 @@ def test_a_link_without_mass_is_accepted_where_the_mass_matrix_stays_positive_de
     arm = load_arm(path)
     p = parameter_vector(arm, armature=arm.armature)
     crba = dynamics_functions(arm)["crba"]
-    links = [(link.mass, link.com, link.inertia) for link in arm.inertial_sets["nominal"]]
+    links = internal_bodies(arm.inertial_sets["nominal"], arm.inertial_frames)  # standard DH: the joints' frames
     for q in ([0.3, -0.7], [2.0, 1.1]):  # our CasADi model and the numpy one of the check agree
         M = np.array(crba(q, p))
         assert np.abs(M - mass_matrix(arm.joints, links, arm.armature, q)).max() < 1e-12

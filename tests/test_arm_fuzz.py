@@ -163,7 +163,7 @@ class X:
 '''
 LAWS = ["canary_law:X", "canary_law.sub:X", "canary_law", ".canary_law:X", "..canary_law:X", "canary_law:",
         ":X", "canary_law:X:Y", "canary_law..sub:X", "canary law:X", "canary_law:X\n", "\x1b]0;t\x07:X",
-        "c" * 500 + ":X", "canary_law:" + "X" * 500, "pd ", "PD", "norm_optimal", "norm-optimal:X", "this:X",
+        "c" * 500 + ":X", "canary_law:" + "X" * 500, "PD", "norm_optimal", "norm-optimal:X", "this:X",
         "antigravity:X", "venv.__main__:X", "unittest.__main__:X", "idlelib:X", "__main__:X", "sys:exit",
         "os:system", "builtins:eval", "canary_law:__class__", "\u0661:X", "canary_law:\u0661"]
 

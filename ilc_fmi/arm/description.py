@@ -313,6 +313,16 @@ def _limits(check, raws, n):
     )
 
 
+def internal_bodies(links, frames):
+    """(mass, com, inertia) of each link in the frame its joint's placements are in: the file's own, or with
+    `frames` (an arm's inertial_frames, standard DH) moved from the file's frame i into the internal one."""
+    bodies = [(link.mass, link.com, link.inertia) for link in links]
+    if frames is None:
+        return bodies
+    return [(mass, rotation @ com + origin, rotation @ inertia @ rotation.T)
+            for (mass, com, inertia), (rotation, origin) in zip(bodies, frames)]
+
+
 def _check_mass_matrix(check, set_name, links, joints, limits, frames):
     """With links without mass, the joint-space mass matrix (armature included) must stay positive definite:
     checked at home and at posture.MASS_SAMPLES postures within the limits. `frames` (standard DH) place each
@@ -321,11 +331,8 @@ def _check_mass_matrix(check, set_name, links, joints, limits, frames):
         return  # every link a rigid body with a positive definite inertia: so is the mass matrix
     from .posture import singular_joint
 
-    bodies = [(link.mass, link.com, link.inertia) for link in links]
-    if frames is not None:
-        bodies = [(mass, rotation @ com + origin, rotation @ inertia @ rotation.T)
-                  for (mass, com, inertia), (rotation, origin) in zip(bodies, frames)]
-    singular = singular_joint(joints, bodies, limits["armature"], limits["q_min"], limits["q_max"], limits["home"])
+    singular = singular_joint(joints, internal_bodies(links, frames), limits["armature"], limits["q_min"],
+                              limits["q_max"], limits["home"])
     if singular is not None:
         k, q = singular
         check.fail(f"inertial_sets.{set_name}", f"the joint-space mass matrix is singular at q = "
