@@ -136,7 +136,8 @@ def test_a_point_on_a_worker_that_ran_other_points_gives_what_a_new_worker_gives
     base = {"trials.count": "2", "trials.floor": "true"}
     other = dict(base, **{"plant.payload_mass": "2.0", "controller.Kd[1]": "70", "controller.gamma": "1.5",
                           "trials.seed": "11"})
-    failing = dict(base, **{"plant.mass[2]": "0"})  # the plant FMU refuses it when trial 0 initialises it
+    # no rigid body has it (a + b < c): the plant FMU refuses it when trial 0 initialises it
+    failing = dict(base, **{"plant.I_zz[2]": "100"})
     point = dict(base, **{"controller.gamma": "0.5"})
 
     def run(overrides, name):
