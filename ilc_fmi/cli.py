@@ -301,6 +301,8 @@ def _add_scenario_parser(sub):
 
 def _regress(args):
     from . import regress
+    from .regress.report import ReportFolder
+    from .results import ResultsError
 
     artifacts = regress.Artifacts(Path(args.build_dir))
     try:
@@ -310,10 +312,15 @@ def _regress(args):
                 print(regress.update_case(case, artifacts))
             return 0
         outcomes = []
-        for case in cases:
-            outcomes.append(regress.check_case(case, artifacts, report_dir=args.report))
-            print(outcomes[-1].report())
-    except regress.CaseError as err:
+        with contextlib.ExitStack() as stack:
+            report_folder = None  # taken at the first failure: a run that passes writes nothing
+            for case in cases:
+                outcomes.append(regress.check_case(case, artifacts))
+                if not outcomes[-1].passed:
+                    report_folder = report_folder or stack.enter_context(ReportFolder(args.report))
+                    report_folder.plot(outcomes[-1])
+                print(outcomes[-1].report())
+    except (regress.CaseError, ResultsError) as err:
         print(_error_line(err), file=sys.stderr)
         return 2
     failed = [o.case.name for o in outcomes if not o.passed]

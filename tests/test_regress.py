@@ -258,6 +258,50 @@ def test_command_exit_status(plant_case, regression_artifacts, tmp_path, capsys)
     assert "the most q[1] by -1.000e-03" in capsys.readouterr().out
 
 
+def test_the_report_folder_follows_the_results_folders_rule(plant_case, regression_artifacts, tmp_path, capsys):
+    """A failing case's plot never replaces a user's own file nor goes through a link; the next run removes
+    the plots of the run before (passing: nothing is written, the folder is not even made)."""
+    report = tmp_path / "report"
+    build = ["--build-dir", str(regression_artifacts.build_dir), "--report", str(report)]
+    assert main(["regress", str(plant_case.path), *build]) == 0
+    assert not report.exists()
+    _edit_reference(plant_case, _shift("q[1]", lambda q: 1e-3 + 0 * q))
+    report.mkdir()
+    (report / "plant_cs_torques.png").write_text("the user's own")
+    assert main(["regress", str(plant_case.path), *build]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "plant_cs_torques.png" in err and "Traceback" not in err
+    assert (report / "plant_cs_torques.png").read_text() == "the user's own"
+    (report / "plant_cs_torques.png").unlink()
+    precious = tmp_path / "precious.txt"
+    precious.write_text("keep")
+    (report / "plant_cs_torques.png").symlink_to(precious)
+    assert main(["regress", str(plant_case.path), *build]) == 2
+    assert precious.read_text() == "keep"
+    capsys.readouterr()
+    (report / "plant_cs_torques.png").unlink()
+    assert main(["regress", str(plant_case.path), *build]) == 1
+    assert (report / "plant_cs_torques.png").stat().st_size > 10_000
+    stale = report / "other_case.png"  # as a previous run of another case would have left it, in the manifest
+    manifest = json.loads((report / ".ilc-fmi-run.json").read_text())
+    manifest["files"].append(stale.name)
+    (report / ".ilc-fmi-run.json").write_text(json.dumps(manifest))
+    stale.write_bytes(b"png")
+    (report / "notes.txt").write_text("mine")
+    assert main(["regress", str(plant_case.path), *build]) == 1
+    assert not stale.exists() and (report / "notes.txt").read_text() == "mine"
+    capsys.readouterr()
+
+
+def test_a_case_file_whose_name_cannot_name_a_plot_is_refused(tmp_path, capsys):
+    path = tmp_path / "cases" / "a b;c.toml"
+    path.parent.mkdir()
+    path.write_text('kind = "plant_cs"\nsignals = ["q"]\nstop_time = 0.01\n')
+    assert main(["regress", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a case file's name" in err
+
+
 @pytest.mark.parametrize("text, message", [
     (None, "no such case file"),
     ("kind = \n", "not valid TOML"),

@@ -102,7 +102,8 @@ def check_case(case, artifacts=None, report_dir=None):
         return Outcome(case, Comparison([Finding(f"{err}{hint}")]))
     outcome = Outcome(case, compare(time, result, ref_time, reference, case.tolerance_for), compared=len(result))
     if not outcome.passed and report_dir is not None:
-        outcome.plot = report.plot(outcome, Path(report_dir) / f"{case.name}.png")
+        with report.ReportFolder(report_dir, keep_previous=True) as folder:
+            folder.plot(outcome)
     return outcome
 
 

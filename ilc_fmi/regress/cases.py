@@ -33,6 +33,7 @@ The reference of `cases/<name>.toml` is `references/<name>.csv` beside the cases
 """
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,6 +52,7 @@ KIND_KEYS = {
 PROFILE_KEYS = {"constant", "steps", "amplitude", "frequency", "phase_deg"}
 TOLERANCE_KEYS = ("abs", "rel", "time")
 MAX_CASE_BYTES = 1 << 20
+CASE_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]*"  # report.PLOT_NAME's stem
 
 
 class CaseError(ValueError):
@@ -176,6 +178,9 @@ def _profile(name, table, where):
 def load_case(path):
     """Read and check a case file; raise CaseError with a one-line message on any problem."""
     path = Path(path)
+    if not re.fullmatch(CASE_NAME, path.stem):
+        raise CaseError(f"{path}: a case file's name (it names the case's reference and plot) is a letter, digit "
+                        "or _, then letters, digits, _, . and -")
     spec = read_toml(path, MAX_CASE_BYTES, CaseError)
     kind = spec.get("kind")
     if kind not in KINDS:

@@ -5,9 +5,36 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the non-interactive backend)
 
-from ..files import write_atomically  # noqa: E402
+from ..owned_folder import OwnedFolder  # noqa: E402
 
 PLOTTED = 4  # worst failing signals per plot
+# <case>.png: a case's name, its file's stem, is restricted to these characters when the case is read
+PLOT_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.png"
+
+
+class ReportFolder(OwnedFolder):
+    """The folder the failing cases' plots go into, taken as `simulate` takes its results folder: locked, held
+    open, no link followed, a user's own file of a plot's name refused rather than replaced, each plot written
+    atomically and listed in the manifest. Without `keep_previous` the plots of the run before are removed
+    first, so that the folder shows this run's failures only."""
+
+    def __init__(self, path, keep_previous=False):
+        super().__init__(path, (PLOT_NAME,))
+        self.keep_previous = keep_previous
+
+    def __enter__(self):
+        super().__enter__()
+        try:
+            self.start(self.keep_previous, kind="regress report")
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def plot(self, outcome):
+        """Plot `outcome`'s worst signals into <case>.png here; set and return outcome.plot (None: nothing to draw)."""
+        outcome.plot = plot(outcome, self)
+        return outcome.plot
 
 
 def text(outcome):
@@ -28,8 +55,9 @@ def text(outcome):
 UNITS = {"q": "rad", "qd": "rad/s", "e": "rad", "tau": "N.m", "tau_id": "N.m", "tau_fb": "N.m", "tau_ilc": "N.m"}
 
 
-def plot(outcome, path):
-    """Deviation from the reference and tube of the worst failing signals; return `path`, or None if none has a tube."""
+def plot(outcome, folder):
+    """Deviation from the reference and tube of the worst failing signals, as <case>.png in `folder` (a
+    ReportFolder); return its path, or None if no signal has a tube."""
     worst = sorted((f for f in outcome.findings if f.band is not None), key=lambda f: -f.severity)[:PLOTTED]
     if not worst:
         return None
@@ -49,7 +77,7 @@ def plot(outcome, path):
     axes[-1, 0].set_xlabel("time (s)")
     figure.suptitle(f"{outcome.case.name}: worst signals", fontsize=10)
     figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomically(path, lambda f: figure.savefig(f, format="png", dpi=90))  # never through a link
+    name = f"{outcome.case.name}.png"
+    folder.write(name, lambda f: figure.savefig(f, format="png", dpi=90))
     plt.close(figure)
-    return path
+    return folder.path / name
