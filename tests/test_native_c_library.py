@@ -187,6 +187,9 @@ def with_timeout(function, seconds=5.0):
 
 
 def same_bits(a, b):
+    """Equal to the last bit. Between C and Python this holds on any CPU only for what both compute exactly:
+    bytes written and read, decimal text parsed (both round correctly), and IEEE +-*/ in the same order
+    (the C code is built with -ffp-contract=off; numpy's elementwise SIMD paths round as scalar code)."""
     a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
     return a.shape == b.shape and a.view(np.uint64).tobytes() == b.view(np.uint64).tobytes()
 
@@ -592,6 +595,8 @@ def test_filter_design_is_scipy_s_butterworth(lib):
         lib.t_q_filter_design(cutoff, DT, _ptr(b), _ptr(a), _ptr(zi))
         b_scipy, a_scipy = scipy.signal.butter(2, cutoff, fs=1.0 / DT)
         zi_scipy = scipy.signal.lfilter_zi(b_scipy, a_scipy)
+        # scipy builds b and a from the poles through numpy's complex products and sums, whose last bits depend
+        # on the SIMD path: a few eps of coefficients of order 1 (1e-14 = 45 eps), b of two products
         np.testing.assert_allclose(b, b_scipy, rtol=1e-14, atol=0)
         np.testing.assert_allclose(a, a_scipy, rtol=0, atol=1e-14)
         # (I - A) zi = B is ill-conditioned at low cutoffs: 1e-16 in a gives 1e-12 in zi
@@ -610,6 +615,9 @@ def test_q_filter_is_law_q_filter(lib, n, cutoff):
     assert lib.t_q_filter_apply(_ptr(ours), n, 7, cutoff, DT, msg, MSG_SIZE) == 0, msg.value
     error = np.max(np.abs(ours - expected)) / np.max(np.abs(x))
     print(f"q_filter n={n} cutoff={cutoff} Hz: max |C - scipy| / max |x| = {error:.2e}")
+    # Two recursions of one filter, ours and scipy's lfilter, from start states that differ in the last bits
+    # (lfilter_zi solves (I - A) zi = B through LAPACK; 1e-12 relative at the lowest cutoff, as above);
+    # scaled by x[0] and decaying, that and the sums' order stay below 1e-13 of max |x| on any CPU.
     assert error <= 1e-12
 
 
@@ -643,10 +651,13 @@ def test_grid_count_is_len_of_resample_grid(lib):
 
 
 def _hermite5_rounding_bound(dt, q, qd, qdd, time):
-    """Per sample and derivative, 16 eps times the sum of |weight x knot| / dt^d that the interpolant adds
-    up: two summation orders (with or without fused multiply-adds, any SIMD width) of six terms each differ
-    by less than 2 x 5 eps of it, and the weights' own rounding fits in the rest. For qdd the sum is some
-    1e7 times the result (q ~ 1 rad over dt^2 ~ 1e-6 s^2), so 1e-8 relative is what any CPU may see."""
+    """Per sample and derivative, 32 eps times S / dt^d, S the sum of the magnitudes of every term the
+    interpolant adds up: |s^j basis[k, j]| |knot_k| over j and k. Each side rounds the powers of s (a few ulp:
+    libm's pow, numpy's SIMD pow), the basis weights (six-term sums, with fused multiply-adds in the C code and
+    in some BLAS kernels, without in others) and the sum over the knots to within some 16 eps of S. A weight
+    near 0 is a difference of terms up to 15, so S, not |weight x knot|, bounds it. For qdd, S is some 4e9
+    times |qdd| (q ~ 1 rad over dt^2 ~ 1e-6 s^2, weights of terms up to 180); measured against a BLAS kernel
+    without fused multiply-adds (OPENBLAS_CORETYPE=Sandybridge): 1.4 eps S at most, qdd off by 5.1e-9."""
     n = len(q)
     x = np.clip(time / dt, 0.0, n - 1.0)
     i = np.minimum(np.floor(x).astype(int), n - 2)
@@ -655,8 +666,9 @@ def _hermite5_rounding_bound(dt, q, qd, qdd, time):
     d_powers = np.concatenate([np.zeros_like(s), powers[:, :5] * np.arange(1, 6)], axis=1)
     dd_powers = np.concatenate([np.zeros((len(s), 2)), powers[:, :4] * (np.arange(2, 6) * np.arange(1, 5))], axis=1)
     knots = [np.abs(k) for k in (q[i], dt * qd[i], dt**2 * qdd[i], q[i + 1], dt * qd[i + 1], dt**2 * qdd[i + 1])]
-    return [16 * np.finfo(float).eps * sum(np.abs(p @ resample._BASIS.T)[:, k:k + 1] * knots[k] for k in range(6))
-            / dt**d for d, p in enumerate((powers, d_powers, dd_powers))]
+    terms = [np.abs(p) @ np.abs(resample._BASIS.T) for p in (powers, d_powers, dd_powers)]
+    return [32 * np.finfo(float).eps * sum(t[:, k:k + 1] * knots[k] for k in range(6)) / dt**d
+            for d, t in enumerate(terms)]
 
 
 @pytest.mark.parametrize("h", [1e-3, 5e-4, 2e-3, DT * 1.5])
@@ -675,7 +687,8 @@ def test_hermite5_is_resample_hermite5(lib, ellipse_reference_csv, h):
         difference = np.abs(ours - theirs)
         ratio = np.max(np.divide(difference, bound, out=np.where(difference > 0, np.inf, 0.0), where=bound > 0))
         print(f"hermite5 h={h:.6g} {name}: max |C - numpy| / rounding bound = {ratio:.2e}")
-        # 0 where numpy fuses multiply-adds as the C code does; 5.1e-9 relative seen on an AVX-512 CPU
+        # 0 where numpy's BLAS fuses multiply-adds as the C code does; 5.1e-9 relative on qdd_d where it does
+        # not (an AVX-512 CPU; OPENBLAS_CORETYPE=Sandybridge or Prescott here)
         assert ratio <= 1.0, name
 
 
@@ -721,8 +734,8 @@ def test_hermite5_clamps_times_beyond_the_reference_and_holds_a_single_sample(li
     expected = resample.hermite5(dt, q, qd, qdd, np.arange(m) * h)
     outputs = [np.zeros((m, 3)) for _ in range(3)]
     lib.t_resample_hermite5(dt, 50, 3, _ptr(q), _ptr(qd), _ptr(qdd), h, m, *map(_ptr, outputs))
-    for ours, theirs in zip(outputs, expected):
-        np.testing.assert_allclose(ours, theirs, rtol=1e-13, atol=1e-13 * np.max(np.abs(theirs)))
+    for ours, theirs, bound in zip(outputs, expected, _hermite5_rounding_bound(dt, q, qd, qdd, np.arange(m) * h)):
+        assert np.all(np.abs(ours - theirs) <= bound)
     lib.t_resample_hermite5(dt, 1, 3, _ptr(q), _ptr(qd), _ptr(qdd), h, m, *map(_ptr, outputs))
     for ours, held in zip(outputs, (q, qd, qdd)):
         assert np.all(ours == held[0])
@@ -823,7 +836,7 @@ def test_windows_build_runs_under_wine(tmp_path):
     lines = result.stdout.splitlines()
     assert result.returncode == 0, result.stdout + result.stderr
     expected = read_reference(run_dir / "reference.csv")
-    for name in ("q_d", "qd_d", "qdd_d"):
+    for name in ("q_d", "qd_d", "qdd_d"):  # Windows' strtod and Python's both round correctly: bit for bit
         assert same_bits(np.load(run_dir / f"{name}.npy"), getattr(expected, name)), name
     extreme = read_reference(run_dir / "extreme.csv")
     assert same_bits(np.load(run_dir / "extreme_q_d.npy"), extreme.q_d)
@@ -832,14 +845,15 @@ def test_windows_build_runs_under_wine(tmp_path):
     theirs = law.q_filter(expected.q_d, 10.0, expected.dt)
     error = np.max(np.abs(ours - theirs)) / np.max(np.abs(expected.q_d))
     print(f"Windows q_filter: max |C - scipy| / max |x| = {error:.2e}")
-    assert error <= 1e-12
+    assert error <= 1e-12  # as test_q_filter_is_law_q_filter
     ours = np.load(run_dir / "resampled.npy")
-    theirs = resample.hermite5(expected.dt, expected.q_d, expected.qd_d, expected.qdd_d,
-                               resample.grid(expected.time[-1], h))[1]
+    grid = resample.grid(expected.time[-1], h)
+    theirs = resample.hermite5(expected.dt, expected.q_d, expected.qd_d, expected.qdd_d, grid)[1]
+    bound = _hermite5_rounding_bound(expected.dt, expected.q_d, expected.qd_d, expected.qdd_d, grid)[1]
     assert ours.shape == theirs.shape
-    error = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
-    print(f"Windows hermite5 qd_d: max |C - numpy| / max |numpy| = {error:.2e}")
-    assert error <= 1e-11  # as test_hermite5_is_resample_hermite5
+    ratio = np.max(np.abs(ours - theirs) / bound)
+    print(f"Windows hermite5 qd_d: max |C - numpy| / rounding bound = {ratio:.2e}")
+    assert ratio <= 1.0  # as test_hermite5_is_resample_hermite5
     assert "read 0  5" in lines and "same 0 " in lines
     assert "device -1 NUL: cannot write the learning memory: is a character device, not a regular file: not " \
            "replaced" in lines
@@ -984,6 +998,8 @@ def test_law_of_any_number_of_joints_is_the_numpy_law(law_lib, cutoff, saturatio
     assert (result, msg) == (0, "")
     trial = law.Trial(q_d, qd_d, tau_id, tau_ilc, gains, DT)
     samples = [trial.sample(k, q[k], qd[k]) for k in range(n)]
+    # e, Kp e + Kd de, tau_ilc + tau_id + tau_fb and its clipping: IEEE operations in the same order on
+    # both sides, so bit for bit on any CPU (see same_bits)
     for name, ours in (("e", e), ("tau_fb", tau_fb), ("tau", tau)):
         assert same_bits(ours, np.array([getattr(s, name) for s in samples])), name
     assert not saturation or trial.saturated.any()
@@ -991,9 +1007,9 @@ def test_law_of_any_number_of_joints_is_the_numpy_law(law_lib, cutoff, saturatio
     error = np.max(np.abs(next_tau_ilc - expected))
     print(f"law, {n_joints} joints, cutoff {cutoff} Hz, saturation {saturation}: max |C - numpy| tau_ilc' = "
           f"{error:.1e} N.m")
-    assert error <= 1e-12
+    assert error <= 1e-12  # the Q-filter's two recursions, as test_q_filter_is_law_q_filter: |x| ~ 10 N.m
     if cutoff == 0.0:
-        assert same_bits(next_tau_ilc, expected)
+        assert same_bits(next_tau_ilc, expected)  # tau_ilc + gamma tau_fb, shifted and clipped: exact
 
 
 def test_law_refuses_bad_gains_of_the_last_joint_with_python_s_message(law_lib):
