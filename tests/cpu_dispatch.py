@@ -3,10 +3,14 @@
 numpy picks, per function, the widest SIMD path the CPU has (AVX-512, AVX2, NEON extensions, ...); the
 paths round differently in the last bits. `NPY_DISABLE_CPU_FEATURES` set to every dispatch target this
 CPU runs leaves numpy on its baseline paths, which every machine of the architecture has: a run with it
-and one without bracket what other CPUs of the architecture compute.
+and one without bracket what other CPUs of the architecture compute. numpy's OpenBLAS chooses its kernels
+by the CPU on its own, and its AVX-512 kernels sum matrix products in another order than its AVX2 ones:
+`OPENBLAS_CORETYPE` set to the architecture's baseline kernel (no fused multiply-adds) does that part
+(it gives here what an AVX-512 CPU gave: hermite5's qdd_d 5.1e-9 relative off the C code's).
 """
 
 import os
+import platform
 
 try:
     from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
@@ -19,9 +23,15 @@ def baseline_only():
     return " ".join(target for target in __cpu_dispatch__ if __cpu_features__.get(target))
 
 
+BASELINE_BLAS = {"x86_64": "Prescott", "AMD64": "Prescott", "aarch64": "ARMV8", "arm64": "ARMV8"}
+
+
 def baseline_environment():
-    """os.environ for a subprocess whose numpy runs its baseline paths."""
-    return dict(os.environ, NPY_DISABLE_CPU_FEATURES=baseline_only())
+    """os.environ for a subprocess whose numpy runs its baseline paths, its OpenBLAS included."""
+    environment = dict(os.environ, NPY_DISABLE_CPU_FEATURES=baseline_only())
+    if platform.machine() in BASELINE_BLAS:
+        environment["OPENBLAS_CORETYPE"] = BASELINE_BLAS[platform.machine()]
+    return environment
 
 
 def widest_target():
