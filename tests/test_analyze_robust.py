@@ -32,7 +32,7 @@ def test_the_worst_plant_is_the_one_with_the_largest_gain(make_short_archive):
               for plant in plants}
     direct[robust.NOMINAL] = analyze(archive, routes=("model",))["routes"]["model"]["figures"]
     assert [row["name"] for row in found["robust"]] == [robust.NOMINAL, "light", "late"]
-    for row in found["robust"]:
+    for row in found["robust"]:  # the same computation twice on one machine
         assert row["mimo_max_gain"] == pytest.approx(direct[row["name"]]["mimo_max_gain"], rel=1e-12)
         assert row["peak_frequency_hz"] == direct[row["name"]]["peak_frequency_hz"]
     largest = max(direct, key=lambda name: direct[name]["mimo_max_gain"])

@@ -595,8 +595,9 @@ def test_filter_design_is_scipy_s_butterworth(lib):
         lib.t_q_filter_design(cutoff, DT, _ptr(b), _ptr(a), _ptr(zi))
         b_scipy, a_scipy = scipy.signal.butter(2, cutoff, fs=1.0 / DT)
         zi_scipy = scipy.signal.lfilter_zi(b_scipy, a_scipy)
-        # scipy builds b and a from the poles through numpy's complex products and sums, whose last bits depend
-        # on the SIMD path: a few eps of coefficients of order 1 (1e-14 = 45 eps), b of two products
+        # Bit for bit on every numpy SIMD path and BLAS kernel tried (204 of 204); scipy builds b and a from the
+        # poles through numpy's complex arithmetic and zi through LAPACK, which another build may round
+        # otherwise by a few eps of these coefficients of order 1 (1e-14 = 45 eps)
         np.testing.assert_allclose(b, b_scipy, rtol=1e-14, atol=0)
         np.testing.assert_allclose(a, a_scipy, rtol=0, atol=1e-14)
         # (I - A) zi = B is ill-conditioned at low cutoffs: 1e-16 in a gives 1e-12 in zi
@@ -615,9 +616,9 @@ def test_q_filter_is_law_q_filter(lib, n, cutoff):
     assert lib.t_q_filter_apply(_ptr(ours), n, 7, cutoff, DT, msg, MSG_SIZE) == 0, msg.value
     error = np.max(np.abs(ours - expected)) / np.max(np.abs(x))
     print(f"q_filter n={n} cutoff={cutoff} Hz: max |C - scipy| / max |x| = {error:.2e}")
-    # Two recursions of one filter, ours and scipy's lfilter, from start states that differ in the last bits
-    # (lfilter_zi solves (I - A) zi = B through LAPACK; 1e-12 relative at the lowest cutoff, as above);
-    # scaled by x[0] and decaying, that and the sums' order stay below 1e-13 of max |x| on any CPU.
+    # 0 on every numpy SIMD path and BLAS kernel tried: ours runs scipy's lfilter recursion in its order. The
+    # tolerance leaves room for start states zi that another LAPACK rounds otherwise (1e-12 relative at the
+    # lowest cutoff, above), which the filter scales by x[0] and lets decay.
     assert error <= 1e-12
 
 

@@ -10,6 +10,7 @@ import sys
 import time
 import zipfile
 from pathlib import Path
+from platform import machine
 
 import numpy as np
 import pytest
@@ -32,9 +33,10 @@ ROOT = Path(__file__).resolve().parents[1]
 # Native C against numpy, on any CPU. On the reference's own samples both compute the same sums in
 # another order: 1e-9 N.m and 1e-12 rad hold (seen: below 1e-11 N.m). Where the controller resamples the
 # reference to the host's step, q_d's derivatives are quintic Hermite sums of terms some 1e4 (qd_d) and
-# 1e7 (qdd_d) times their value, whose rounding depends on the SIMD path: up to 1e-8 relative
-# (test_native_c_library's bound; 5.1e-9 seen on an AVX-512 CPU), which tau_id = M qdd_d + ... and
-# Kd de carry into the torque as up to some 1e-8 N.m (1.3e-9 seen).
+# 1e7 (qdd_d) times their value, whose rounding depends on numpy's BLAS kernel: 5.1e-9 relative on an
+# AVX-512 CPU and here with OPENBLAS_CORETYPE=Sandybridge (test_native_c_library bounds it), which
+# tau_id = M qdd_d + ... and Kd de carry into the torque as 1.3e-9 N.m there and 2.7e-9 N.m here. A closed
+# loop carries such differences on without growing them: the plant's default quantises no encoder count.
 TAU_TOLERANCE = 1e-9  # N.m
 RESAMPLED_TAU_TOLERANCE = 1e-7  # N.m
 E_TOLERANCE = 1e-12  # rad
@@ -382,6 +384,8 @@ def test_a_host_that_sets_no_input_in_initialization_starts_on_the_reference(nat
     python.fmu.exitInitializationMode()
     first_python = python.fmu.getReal(python.joints("tau") + python.joints("e"))
     python.free()
+    # bit for bit on any CPU: e = 0, and tau_id(0) is CasADi's one expression evaluated in the same order by its
+    # virtual machine and by its generated C (-ffp-contract=off), with the same libm in one process
     np.testing.assert_array_equal(first_python, late[0])
 
 
@@ -475,6 +479,7 @@ def test_fmusim_runs_a_trial_without_python_like_fmpy(native_fmu, controller_ref
     assert len(result) == len(expected) == len(ref)
     for stem in OUTPUTS:
         for i in JOINTS:
+            # the same binary on the same inputs: equal but for the 16 digits fmusim writes
             np.testing.assert_allclose(result[f"{stem}[{i}]"], expected[f"{stem}[{i}]"], rtol=1e-15, atol=1e-12)
     assert np.ptp(result["tau[2]"]) > 1.0  # the controller acted
 
@@ -504,8 +509,14 @@ def test_sources_build_with_fmpy_into_the_same_controller(native_fmu, controller
     settings = dict(_ellipse_settings(), memory_out=str(tmp_path / "rebuilt.npy"))
     rebuilt = _run_trial(unzipped, ref, settings, ref.dt)
     settings["memory_out"] = str(tmp_path / "packed.npy")
-    np.testing.assert_array_equal(rebuilt, _run_trial(native_fmu, ref, settings, ref.dt))
-    np.testing.assert_array_equal(np.load(tmp_path / "rebuilt.npy"), np.load(tmp_path / "packed.npy"))
+    packed = _run_trial(native_fmu, ref, settings, ref.dt)
+    memories = np.load(tmp_path / "rebuilt.npy"), np.load(tmp_path / "packed.npy")
+    if machine() in ("x86_64", "AMD64"):  # no FMA to contract into without -march: bit for bit
+        np.testing.assert_array_equal(rebuilt, packed)
+        np.testing.assert_array_equal(*memories)
+    else:  # CMake's compiler may fuse a * b + c where ours does not (-ffp-contract=off): last bits of the rnea
+        np.testing.assert_allclose(rebuilt, packed, rtol=0, atol=TAU_TOLERANCE)
+        np.testing.assert_allclose(*memories, rtol=0, atol=TAU_TOLERANCE)
 
 
 def test_documented_fmpy_script_learns_with_the_native_controller(native_fmu, plant_fmu, tmp_path):

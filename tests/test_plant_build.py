@@ -1,5 +1,6 @@
 """The plant FMU as a file: standard-clean, complete, reproducible, cached, and rebuildable from its sources."""
 
+import platform
 import shutil
 import subprocess
 import time
@@ -117,8 +118,14 @@ def test_rebuilt_from_sources_gives_identical_outputs(plant_fmu, tmp_path):
     (tmp_path / "cmake").mkdir()
     build_platform_binary(unzipped, build_dir=tmp_path / "cmake")
     assert (unzipped / "binaries" / "linux64" / "iiwa14.so").is_file()
-    # Bit-identical: no -ffast-math in either build, and x86-64 without -march has no FMA to contract into.
-    np.testing.assert_array_equal(_outputs(unzipped), _outputs(plant_fmu))
+    rebuilt, packed = _outputs(unzipped), _outputs(plant_fmu)
+    if platform.machine() in ("x86_64", "AMD64"):
+        # Bit-identical: no -ffast-math in either build, and x86-64 without -march has no FMA to contract into.
+        np.testing.assert_array_equal(rebuilt, packed)
+    else:
+        # CMake's compiler may fuse a * b + c where ours does not (-ffp-contract=off); built so here (-mfma
+        # -ffp-contract=fast), the 0.5 s moved q by 2.7e-14 rad and qd by 5.4e-13 rad/s (|qd| up to 75)
+        np.testing.assert_allclose(rebuilt, packed, rtol=0, atol=1e-12 * np.abs(packed).max())
 
 
 @pytest.mark.parametrize("edition", ["2.0", "3.0"])

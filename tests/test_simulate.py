@@ -115,6 +115,7 @@ def test_same_scenario_same_numbers_and_resume_equals_uninterrupted(make_short_a
     assert [t["trial"] for t in results.read_summary(tmp_path / "c")["trials"]] == [0]
     assert not results.trial_file(tmp_path / "c", 1).exists()
     run(archive, tmp_path / "c", resume=True)
+    # bit for bit: the same code on the same machine, in one process (another CPU moves the last bits)
     for name in ("trial_000.npz", "trial_001.npz", "trial_002.npz", "reference.npz", "tau_ilc_001.npy",
                  "tau_ilc_003.npy", "summary.json"):
         a = (tmp_path / "a" / name).read_bytes()

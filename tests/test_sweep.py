@@ -55,7 +55,7 @@ def serial(archive, overrides, out, signals=False):
 
 def same_run(a, b):
     """Two results folders hold the same run, file for file, bit for bit (the memories, and the trials' signals
-    where they were kept)."""
+    where they were kept): the same code on the same machine, whichever process ran it."""
     names = sorted(p.name for p in Path(a).glob("trial_*.npz")) + sorted(p.name for p in Path(a).glob("tau_ilc_*"))
     assert names and names == sorted(p.name for p in Path(b).glob("trial_*.npz")) + sorted(
         p.name for p in Path(b).glob("tau_ilc_*"))

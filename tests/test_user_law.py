@@ -60,6 +60,7 @@ def test_the_readme_law_runs_in_the_controller_fmu_and_learns_as_it_says(laws, m
     shift = law.DEFAULT_LEARNING_SHIFT
     expected = 0.99 * signals["tau_ilc"]
     expected[:-shift] += 1.0 * signals["tau_fb"][shift:]  # gamma = 1 in the short scenario
+    # elementwise IEEE operations in the law's order: bit for bit on any CPU
     np.testing.assert_array_equal(np.load(results.memory_path(tmp_path / "run", 2)), expected)
 
 
