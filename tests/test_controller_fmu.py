@@ -94,6 +94,8 @@ def run(controller, ref, parameters=()):
 
 
 def python_trial(ref, tau_ilc):
+    """The law in this process. The FMU runs the same law.py and resampling on this process's numpy (one
+    machine's paths on both sides, whatever the CPU); rtol 1e-13 leaves room for its serialized rnea."""
     tau_id = np.array(dynamics_functions()["rnea"].map(len(ref))(
         ref.q_d.T, ref.qd_d.T, ref.qdd_d.T, parameter_vector("drake"))).T
     gains = law.Gains(Kp=law.DEFAULT_KP, Kd=law.DEFAULT_KD, gamma=law.DEFAULT_GAMMA, tau_ilc_max=IIWA.tau_max)
