@@ -14,7 +14,10 @@ def test_the_whole_ellipse_agrees_with_the_python_backed_controller(full_build, 
     controller's tau at every sample. The two compute the same operations in another order in places
     (CasADi's virtual machine against its generated C, scipy's filter against ours), so the numbers
     may differ in the last bits, and a closed loop carries such differences on: the tolerances bound
-    that, far below the encoder's 1.7e-4 rad."""
+    that, far below the encoder's 1.7e-4 rad. Measured: 0 rad and 0 N.m, as numpy runs here and on its
+    baseline paths (tests/cpu_dispatch.py) alike: at the reference's own step nothing is resampled, and
+    the law, the Q-filter and the rnea round the same on both sides (tests/test_native_c_library.py). A
+    difference that reached an encoder count would show as 1.7e-4 rad, so this holds while they do."""
     quiet = {"echo": lambda line: None, "plots": False, "compact": True}
     python = simulate(full_build["archive"]["ellipse"], out=tmp_path / "python", **quiet)
     native = simulate(native_archives["ellipse"], out=tmp_path / "native", **quiet)

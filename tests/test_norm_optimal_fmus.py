@@ -15,7 +15,10 @@ from ilc_fmi.master import TrialFailed
 from ilc_fmi.reference_file import read_reference
 from ilc_fmi.simulate import simulate
 
-TAU_TOLERANCE = 1e-9  # N.m, as the pd law's two implementations agree (tests/test_native_controller.py)
+# N.m, as the pd law's two implementations agree (tests/test_native_controller.py); open loop the two differ by
+# up to 9e-14 N.m in trial 0, on the reference's grid and at 1.5 ms, with numpy's BLAS kernel with or without
+# fused multiply-adds alike
+TAU_TOLERANCE = 1e-9
 NORM_OPTIMAL = {"controller.law": "norm-optimal"}
 TRIALS = 8
 
