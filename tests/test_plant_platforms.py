@@ -58,7 +58,7 @@ def test_windows_binary_runs_under_wine_and_equals_linux(unzipped, unzipped3, tm
     assert q_wine.shape == q_linux.shape == (1972, 7)
     assert np.ptp(q_linux, axis=0).min() > 0.3  # every joint swings
     # The same C (-ffp-contract=off) on the same torques (17 digits): only Windows' and glibc's sin and cos may
-    # differ, in the last bit, which 2 s of swinging carry far below 1e-12 rad; numpy takes no part.
+    # differ, in the last bit, which 2 s of swinging carry to 7.2e-14 rad (seen); numpy takes no part.
     np.testing.assert_allclose(q_wine, q_linux, rtol=0, atol=1e-12)
 
 
