@@ -105,4 +105,6 @@ def test_a_twelve_joint_scenario_learns_the_same_with_both_controllers(tmp_path,
         assert rms[1] < 0.7 * rms[0]
         learned[implementation] = np.load(out / "tau_ilc_002.npy")
     assert learned["python"].shape == (len(read_reference(reference).time), 12)
+    # bit for bit here, with numpy's BLAS kernel with or without fused multiply-adds alike: at the reference's
+    # step the law and the rnea round the same on both sides; 1e-12 N.m leaves another libm's last bits room
     np.testing.assert_allclose(learned["native"], learned["python"], rtol=0, atol=1e-12)
