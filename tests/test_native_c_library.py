@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.signal
+from cpu_dispatch import baseline_environment
 
 from ilc_fmi import toolchain
 from ilc_fmi.controller import law, memory, resample
@@ -691,6 +692,35 @@ def test_hermite5_is_resample_hermite5(lib, ellipse_reference_csv, h):
         # 0 where numpy's BLAS fuses multiply-adds as the C code does; 5.1e-9 relative on qdd_d where it does
         # not (an AVX-512 CPU; OPENBLAS_CORETYPE=Sandybridge or Prescott here)
         assert ratio <= 1.0, name
+
+
+BASELINE_HERMITE5 = """
+import sys
+import numpy as np
+from ilc_fmi.controller import resample
+from ilc_fmi.reference_file import read_reference
+ref = read_reference(sys.argv[1])
+np.savez(sys.argv[3], *resample.hermite5(ref.dt, ref.q_d, ref.qd_d, ref.qdd_d,
+                                          resample.grid(ref.time[-1], float(sys.argv[2]))))
+"""
+
+
+def test_hermite5_stays_within_its_bound_where_numpy_runs_its_baseline_paths(lib, ellipse_reference_csv, tmp_path):
+    """The C code against numpy as another CPU runs it (tests/cpu_dispatch.py): a BLAS kernel without fused
+    multiply-adds is what moved qdd_d by 5.1e-9 relative on an AVX-512 CPU."""
+    h = 1e-3
+    subprocess.run([sys.executable, "-c", BASELINE_HERMITE5, str(ellipse_reference_csv), repr(h),
+                    str(tmp_path / "numpy.npz")], check=True, env=baseline_environment(), timeout=120)
+    with np.load(tmp_path / "numpy.npz") as saved:
+        expected = [saved[f"arr_{k}"] for k in range(3)]
+    ref = read_reference(ellipse_reference_csv)
+    time_points = resample.grid(ref.time[-1], h)
+    outputs = [np.zeros((len(time_points), 7)) for _ in range(3)]
+    inputs = [np.ascontiguousarray(a) for a in (ref.q_d, ref.qd_d, ref.qdd_d)]
+    lib.t_resample_hermite5(ref.dt, len(ref), 7, *map(_ptr, inputs), h, len(time_points), *map(_ptr, outputs))
+    bounds = _hermite5_rounding_bound(ref.dt, ref.q_d, ref.qd_d, ref.qdd_d, time_points)
+    for ours, theirs, bound, name in zip(outputs, expected, bounds, ("q_d", "qd_d", "qdd_d")):
+        assert np.all(np.abs(ours - theirs) <= bound), name
 
 
 # ---- other platforms ----
