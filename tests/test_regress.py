@@ -35,8 +35,8 @@ def test_committed_case_passes(fmu_regression, case):
     assert fmu_regression(case).compared > 0
 
 
-# The committed cases again, in a process whose numpy runs its baseline SIMD paths: what another CPU of
-# this architecture rounds differently must stay inside every tolerance (tests/cpu_dispatch.py).
+# The committed cases again, in a process whose numpy runs its baseline SIMD paths and BLAS kernel: what
+# another CPU of this architecture rounds differently must stay inside every tolerance (tests/cpu_dispatch.py).
 DISPATCH_RUN = """
 import json, sys
 from ilc_fmi import regress
