@@ -9,8 +9,12 @@ by the CPU on its own, and its AVX-512 kernels sum matrix products in another or
 (it gives here what an AVX-512 CPU gave: hermite5's qdd_d 5.1e-9 relative off the C code's).
 """
 
+import ctypes
 import os
 import platform
+from pathlib import Path
+
+import numpy as np
 
 try:
     from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
@@ -38,3 +42,14 @@ def widest_target():
     """The last (widest) dispatch target this CPU runs, or "baseline": what names a machine class."""
     running = [target for target in __cpu_dispatch__ if __cpu_features__.get(target)]
     return running[-1] if running else "baseline"
+
+
+def blas_kernel():
+    """The kernel set numpy's OpenBLAS runs here ("Haswell", "SkylakeX", ...), or "" where it cannot tell."""
+    for library in (Path(np.__file__).parent.parent / "numpy.libs").glob("*openblas*"):
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename"):
+            function = getattr(ctypes.CDLL(str(library)), name, None)
+            if function is not None:
+                function.restype = ctypes.c_char_p
+                return function().decode()
+    return ""

@@ -2,9 +2,10 @@
 
 The figures below were recorded by `ilc-fmi simulate ellipse --trials 2` before the arm became an input
 (when the iiwa's data were a JSON file and 7 was a constant of the code), with the library versions named
-here and on the machine class named there (the CPU architecture and the widest SIMD path numpy's dispatch
-runs on it); the same versions give the same numbers to the last bit there. Other versions move the last
-bits of the reference (see docs/development.md), and another SIMD path (AVX-512) moves them too, which the
+here and on the machine class named there (the CPU architecture, the widest SIMD path numpy's dispatch
+runs on it and the kernel set its OpenBLAS runs); the same versions give the same numbers to the last bit
+there. Other versions move the last bits of the reference (see docs/development.md), and another SIMD path
+or BLAS kernel (AVX-512; OPENBLAS_CORETYPE=Sandybridge changes its digest here) moves them too, which the
 encoder's quantisation turns into other trajectories from some trial on (docs/results.md gives the spread),
 so elsewhere the test says why it does not apply.
 """
@@ -19,11 +20,11 @@ import casadi
 import numpy as np
 import pytest
 import scipy
-from cpu_dispatch import widest_target
+from cpu_dispatch import blas_kernel, widest_target
 
 from ilc_fmi.simulate import simulate
 
-RECORDED_WITH = {"numpy": "2.4.6", "scipy": "1.17.1", "casadi": "3.8.2", "machine": "x86_64 X86_V3"}
+RECORDED_WITH = {"numpy": "2.4.6", "scipy": "1.17.1", "casadi": "3.8.2", "machine": "x86_64 X86_V3 Haswell"}
 REFERENCE_SHA256 = "2b511b0ed827b275b99338320dc3553b6f62482d76e0eaf1717c9c74beecd10d"
 MEMORY_SHA256 = {
     "tau_ilc_001.npy": "c4c51eaee21306e4453c8c6fb0a6983c143ca25d8fd03e03b71226a4f49f4842",
@@ -45,7 +46,7 @@ def _sha256(path):
 
 def test_ellipse_gives_the_numbers_of_the_built_in_iiwa(full_build, tmp_path):
     found = {"numpy": np.__version__, "scipy": scipy.__version__, "casadi": casadi.__version__,
-             "machine": f"{platform.machine()} {widest_target()}"}
+             "machine": f"{platform.machine()} {widest_target()} {blas_kernel()}"}
     if found != RECORDED_WITH:
         pytest.skip(f"recorded with {RECORDED_WITH}, this Python has {found}: the last bits may differ")
     archive = shutil.copy(full_build["archive"]["ellipse"], tmp_path)
