@@ -33,7 +33,9 @@ BASELINE_BLAS = {"x86_64": "Prescott", "AMD64": "Prescott", "aarch64": "ARMV8", 
 def baseline_environment():
     """os.environ for a subprocess whose numpy runs its baseline paths, its OpenBLAS included."""
     environment = dict(os.environ, NPY_DISABLE_CPU_FEATURES=baseline_only())
-    if platform.machine() in BASELINE_BLAS:
+    # A kernel the machine's own environment chose stays: it is set where an OpenBLAS build computes wrong
+    # results or crashes with the kernel it would pick itself.
+    if platform.machine() in BASELINE_BLAS and "OPENBLAS_CORETYPE" not in os.environ:
         environment["OPENBLAS_CORETYPE"] = BASELINE_BLAS[platform.machine()]
     return environment
 
