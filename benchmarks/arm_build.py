@@ -13,9 +13,9 @@ from pathlib import Path
 
 from ilc_fmi.arm import load_arm
 from ilc_fmi.build import arm_build_dir, build_reference
-from ilc_fmi.controller import build_controller_fmu, build_native_controller_fmu
-from ilc_fmi.plant import build_plant_fmu
-from ilc_fmi.plant.build import EDITIONS, buildable_platforms
+from ilc_fmi.fmu.controller import build_controller_fmu, build_native_controller_fmu
+from ilc_fmi.fmu.plant import build_plant_fmu
+from ilc_fmi.fmu.plant.build import EDITIONS, buildable_platforms
 
 PARTS = ("reference", "plant FMI 2.0", "plant FMI 3.0", "controller, Python-backed", "controller, native")
 

@@ -13,10 +13,10 @@ from ilc_fmi.arm.dynamics import dynamics_functions
 from ilc_fmi.arm.parameters import parameter_vector
 from ilc_fmi.build import BUILD_DIR, SCENARIO_DIR, build_all, build_arm
 from ilc_fmi.locations import ARM_DIR
-from ilc_fmi.master import Master
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import REFERENCE
+from ilc_fmi.run.master import Master
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import REFERENCE
+from ilc_fmi.task.reference_file import read_reference
 
 ROOT = Path(__file__).resolve().parents[1]  # where `python -m benchmarks...` runs
 

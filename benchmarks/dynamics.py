@@ -22,7 +22,7 @@ from fmpy.fmi2 import FMU2Model
 from ilc_fmi.arm import load_arm
 from ilc_fmi.arm.dynamics import dynamics_functions
 from ilc_fmi.arm.parameters import parameter_vector
-from ilc_fmi.plant.codegen import forward_dynamics_function
+from ilc_fmi.fmu.codegen import forward_dynamics_function
 
 from .common import pinocchio_model
 

@@ -9,16 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ilc_fmi import results
-from ilc_fmi.analysis import criteria
 from ilc_fmi.analysis.analyze import analyze
 from ilc_fmi.analysis.siso import carried_noise_factor, scenario_table
 from ilc_fmi.arm import load_arm
-from ilc_fmi.initial_state import parameter_value
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import REFERENCE
-from ilc_fmi.simulate import disturbance_alone, simulate
+from ilc_fmi.run import criteria, results
+from ilc_fmi.run.simulate import disturbance_alone, simulate
+from ilc_fmi.scenario.initial_state import parameter_value
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import REFERENCE
+from ilc_fmi.task.reference_file import read_reference
 
 SHOWN_TRIALS = (0, 1, 2, 3, 5, 10, 20, 50, 99)
 # The ellipse's non-repetitive effects, each as the plant parameters that switch it off at 0.

@@ -9,13 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ilc_fmi.analysis import criteria
-from ilc_fmi.master import Master
-from ilc_fmi.overrides import apply_overrides
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import REFERENCE
-from ilc_fmi.simulate import disturbance_alone, simulate
+from ilc_fmi.run import criteria
+from ilc_fmi.run.master import Master
+from ilc_fmi.run.simulate import disturbance_alone, simulate
+from ilc_fmi.scenario.overrides import apply_overrides
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import REFERENCE
+from ilc_fmi.task.reference_file import read_reference
 
 LAWS = {"pd": {}, "norm-optimal": {"controller.law": "norm-optimal"}}
 FLOOR = {"trials.floor": "true"}

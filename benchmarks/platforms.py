@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract, read_model_description
 
-from ilc_fmi import toolchain
 from ilc_fmi.arm import load_arm
-from ilc_fmi.plant.build import EDITIONS, buildable_platforms, generate_sources
+from ilc_fmi.fmu import toolchain
+from ilc_fmi.fmu.plant.build import EDITIONS, buildable_platforms, generate_sources
 
 from .common import ROOT
 

@@ -12,7 +12,7 @@ import pinocchio as pin
 
 from ilc_fmi.arm import load_arm
 from ilc_fmi.arm.parameters import parameter_vector
-from ilc_fmi.controller import law
+from ilc_fmi.laws import law
 
 from .common import pinocchio_model, trial_gains, trial_plant
 

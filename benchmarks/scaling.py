@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from ilc_fmi.build import SCENARIO_DIR
-from ilc_fmi.controller import build_controller_fmu
-from ilc_fmi.reference_file import Reference, read_reference, write_reference
-from ilc_fmi.scenario_source import build_scenario
+from ilc_fmi.fmu.controller import build_controller_fmu
+from ilc_fmi.scenario.scenario_source import build_scenario
+from ilc_fmi.task.reference_file import Reference, read_reference, write_reference
 
 from .common import Trials
 

@@ -38,7 +38,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from ilc_fmi.owned_folder import OwnedFolder
+from ilc_fmi.files.owned_folder import OwnedFolder
 from ilc_fmi.sweep.driver import WRITERS
 from ilc_fmi.sweep.execute import run_point, unpack_point
 from ilc_fmi.sweep.worker import release_all

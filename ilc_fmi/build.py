@@ -12,14 +12,16 @@ import hashlib
 import inspect
 from pathlib import Path
 
-from . import build_cache, initial_state, locations, scenario_source, ssp
-from . import reference as reference_module
+from . import locations
 from .arm import DEFAULT_ARM, load_arm
 from .arm import kinematics as kinematics_module
-from .controller import build_controller_fmu, build_native_controller_fmu
-from .plant import build_plant_fmu
-from .plant.build import start_on_reference
-from .reference_file import read_reference, write_reference
+from .fmu import build_cache
+from .fmu.controller import build_controller_fmu, build_native_controller_fmu
+from .fmu.plant import build_plant_fmu
+from .fmu.plant.build import start_on_reference
+from .scenario import initial_state, scenario_source, ssp
+from .task import reference as reference_module
+from .task.reference_file import read_reference, write_reference
 
 BUILD_DIR = locations.default_build_dir()
 SCENARIO_DIR = locations.SCENARIO_DIR
@@ -70,7 +72,8 @@ def build_reference(build_dir, echo=print, arm=DEFAULT_ARM):
 def build_task_reference(source, build_dir, arm, echo=print):
     """The reference of a source with its own [reference] table (ilc_fmi.task) on `arm`, or None: the arm's
     default reference."""
-    from .task import ellipse_task, source_reference
+    from .scenario import source_reference
+    from .task import ellipse_task
 
     found = source_reference.read_task(scenario_source.read_source(source), arm, str(source))
     if found is None:

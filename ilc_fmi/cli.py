@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from .printed import EscapingStream, escaped, names, one_line
+from .text.printed import EscapingStream, escaped, names, one_line
 
 DESCRIPTION = """\
 Iterative learning control of a serial robot arm (the paper's: a KUKA LBR iiwa 14) as an FMI co-simulation.
@@ -63,7 +63,7 @@ def _build(args):
 
 def _trusted_laws(args):
     """The modules of user's laws this command may run: --allow-law's and ILC_FMI_TRUSTED_LAWS's, checked."""
-    from .law_trust import trusted_modules
+    from .scenario.law_trust import trusted_modules
 
     return trusted_modules(args.allow_law)
 
@@ -71,8 +71,9 @@ def _trusted_laws(args):
 def _archive(argument, build_dir, echo):
     """The .ssp archive that the command line's SCENARIO names, packed from its .toml source when there
     is one (cached: only when the source or the FMUs changed)."""
-    from . import catalog, locations
+    from . import locations
     from .build import build_all
+    from .scenario import catalog
 
     path = catalog.find(argument)
     source = path.with_suffix(".toml")
@@ -87,7 +88,7 @@ def _archive(argument, build_dir, echo):
 
 
 def _scenarios(args):
-    from . import catalog
+    from .scenario import catalog
 
     print(catalog.format_listing(catalog.listing()))
     return 0
@@ -120,8 +121,8 @@ def _arm_fmu(args):
 
     from .arm import load_arm
     from .build import arm_build_dir
-    from .files import write_atomically
-    from .plant import build_plant_fmu
+    from .files.regular import write_atomically
+    from .fmu.plant import build_plant_fmu
 
     arm = load_arm(args.arm)
     out = Path(args.out)
@@ -142,9 +143,9 @@ def _arm_fmu(args):
 def _show(args):
     import tempfile
 
-    from . import catalog
-    from .overrides import apply_overrides, parse_overrides
-    from .scenario import load_scenario
+    from .scenario import catalog
+    from .scenario.overrides import apply_overrides, parse_overrides
+    from .scenario.scenario import load_scenario
 
     archive = _archive(args.scenario, args.build_dir, echo=LOG.info)
     with tempfile.TemporaryDirectory(prefix="ilc-fmi-show-") as work:
@@ -155,8 +156,8 @@ def _show(args):
 
 
 def _simulate(args):
-    from .overrides import parse_overrides
-    from .simulate import Progress, simulate
+    from .run.simulate import Progress, simulate
+    from .scenario.overrides import parse_overrides
 
     if args.trials is not None and args.trials < 1:
         raise UserError(f"--trials {args.trials}: needs at least 1 trial")
@@ -182,7 +183,7 @@ def _sweep(args):
         from .sweep.dask_config import read_settings
 
         dask_config = read_settings(args.dask_config)
-    from .catalog import find_sweep
+    from .scenario.catalog import find_sweep
 
     trusted_laws = _trusted_laws(args)
     sweep = load_sweep(find_sweep(args.sweep))
@@ -198,8 +199,8 @@ def _sweep(args):
 
 
 def _sweeps(args):
-    from . import catalog
-    from .console_table import table_text
+    from .scenario import catalog
+    from .text.console_table import table_text
 
     print(table_text(("name", "question"), catalog.sweep_listing()))
     return 0
@@ -209,7 +210,7 @@ def _analyze(args):
     import json
 
     from .analysis.analyze import analyze, as_json, plot, table
-    from .overrides import parse_overrides
+    from .scenario.overrides import parse_overrides
 
     echo = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr))
     if args.robust:
@@ -230,8 +231,8 @@ def _analyze(args):
 def _analysis_folder(args, archive):
     """The results folder that convergence_map.png goes into, taken as a run takes it (locked while the analysis
     runs, checked, with its manifest); without --out the archive's own, as `simulate` would choose it."""
-    from .results import RunFolder
-    from .simulate import default_results_folder
+    from .run.results import RunFolder
+    from .run.simulate import default_results_folder
 
     with RunFolder(args.out or default_results_folder(archive)) as folder:
         if args.out is None:
@@ -244,7 +245,7 @@ def _analyze_robust(args, echo):
 
     from .analysis import robust
     from .analysis.analyze import plot
-    from .overrides import parse_overrides
+    from .scenario.overrides import parse_overrides
 
     if args.model != "plant":
         raise UserError("--robust varies the plant: it runs the plant's model (--model plant)")
@@ -259,10 +260,10 @@ def _analyze_robust(args, echo):
 
 
 def _scenario_new(args):
-    from .ssp import IDENTIFIER
+    from .new_scenario import scenario_text
+    from .scenario.ssp import IDENTIFIER
     from .task.arm_view import UnknownArm, arm_view
     from .task.ellipse_task import PlacementError
-    from .task.new_scenario import scenario_text
 
     out = Path(args.out)
     if out.suffix != ".toml" or not IDENTIFIER.fullmatch(out.stem):
@@ -276,7 +277,7 @@ def _scenario_new(args):
         text = scenario_text(arm, out.stem, arm_entry=arm_entry)
     except (UnknownArm, PlacementError) as err:
         raise UserError(f"--arm {args.arm}: {err}") from None
-    from .files import write_atomically
+    from .files.regular import write_atomically
 
     write_atomically(out, lambda f: f.write(text.encode()))
     print(f"{out}: the ellipse task of the {arm.name}; ilc-fmi simulate {out} runs it")
@@ -302,7 +303,7 @@ def _add_scenario_parser(sub):
 def _regress(args):
     from . import regress
     from .regress.report import ReportFolder
-    from .results import ResultsError
+    from .run.results import ResultsError
 
     artifacts = regress.Artifacts(Path(args.build_dir))
     try:
@@ -331,7 +332,7 @@ def _regress(args):
 
 def _arm_import(args):
     from .arm.urdf import NAME, UrdfError, arm_toml, read_chain
-    from .files import write_atomically
+    from .files.regular import write_atomically
 
     if not NAME.fullmatch(args.name):
         raise UserError(f"--name {args.name}: use lower-case letters, digits and _ only")
@@ -583,12 +584,12 @@ def parser():
 
 def main(argv=None):
     from .arm import ArmError
-    from .controller.build import ControllerBuildError
-    from .master import TrialFailed
-    from .plant import PlantBuildError
-    from .reference_file import ReferenceError
-    from .results import ResultsError
-    from .ssp import ScenarioError
+    from .fmu.controller.build import ControllerBuildError
+    from .fmu.plant import PlantBuildError
+    from .run.master import TrialFailed
+    from .run.results import ResultsError
+    from .scenario.ssp import ScenarioError
+    from .task.reference_file import ReferenceError
 
     args = parser().parse_args(argv)
     _log_to_stderr(args)
@@ -649,7 +650,7 @@ def _version():
 
 
 def _divergence_limits():
-    from .simulate import DIVERGENCE_BOUND_DEG, DIVERGENCE_RISE
+    from .run.simulate import DIVERGENCE_BOUND_DEG, DIVERGENCE_RISE
 
     return DIVERGENCE_RISE, DIVERGENCE_BOUND_DEG
 

@@ -20,7 +20,7 @@ def controller_reference(build_dir) -> Path:
     import numpy as np
     from iiwa import IIWA
 
-    from ilc_fmi.reference_file import Reference, write_reference
+    from ilc_fmi.task.reference_file import Reference, write_reference
 
     t = np.arange(301)[:, None] * 1e-3
     amplitude, w = np.array([0.3, 0.3, 0.2, 0.3, 0.2, 0.3, 0.3]), 2 * np.pi * 0.5
@@ -38,7 +38,7 @@ def controller_reference(build_dir) -> Path:
 @pytest.fixture(scope="session")
 def controller_fmu(build_dir, controller_reference) -> Path:
     """ilc_controller.fmu with the short reference bundled, in a folder of its own."""
-    from ilc_fmi.controller import build_controller_fmu
+    from ilc_fmi.fmu.controller import build_controller_fmu
 
     return build_controller_fmu(build_dir / "controller", controller_reference)
 
@@ -46,7 +46,7 @@ def controller_fmu(build_dir, controller_reference) -> Path:
 @pytest.fixture(scope="session")
 def native_controller_fmu(build_dir, controller_reference) -> Path:
     """ilc_controller_native.fmu (the controller in C) with the short reference bundled, in a folder of its own."""
-    from ilc_fmi.controller import build_native_controller_fmu
+    from ilc_fmi.fmu.controller import build_native_controller_fmu
 
     return build_native_controller_fmu(build_dir / "native_controller", controller_reference,
                                        progress=lambda message: None)
@@ -55,7 +55,7 @@ def native_controller_fmu(build_dir, controller_reference) -> Path:
 @pytest.fixture(scope="session")
 def plant_fmu(build_dir) -> Path:
     """iiwa14.fmu, built (or taken from the cache) once per session."""
-    from ilc_fmi.plant import build_plant_fmu
+    from ilc_fmi.fmu.plant import build_plant_fmu
 
     return build_plant_fmu(build_dir)
 
@@ -63,7 +63,7 @@ def plant_fmu(build_dir) -> Path:
 @pytest.fixture(scope="session")
 def plant_fmu3(build_dir) -> Path:
     """iiwa14_fmi3.fmu, the FMI 3.0 edition, built (or taken from the cache) once per session."""
-    from ilc_fmi.plant import build_plant_fmu
+    from ilc_fmi.fmu.plant import build_plant_fmu
 
     return build_plant_fmu(build_dir, fmi_version="3.0")
 
@@ -74,7 +74,7 @@ def arm_plant_fmu(build_dir):
     in the arm's folder of the build (the iiwa's: the build folder itself), its libraries from the build cache."""
     from ilc_fmi.arm import load_arm
     from ilc_fmi.build import arm_build_dir
-    from ilc_fmi.plant import build_plant_fmu
+    from ilc_fmi.fmu.plant import build_plant_fmu
 
     built = {}
 

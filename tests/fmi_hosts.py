@@ -36,7 +36,7 @@ def wine() -> tuple[list[str] | None, str]:
 
 
 def zig() -> tuple[list[str] | None, str]:
-    from ilc_fmi import toolchain
+    from ilc_fmi.fmu import toolchain
 
     if not toolchain.zig_available():
         return None, "zig not installed (pip install ziglang)"

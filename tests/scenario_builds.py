@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from ilc_fmi.build import SCENARIO_DIR, build_all
-from ilc_fmi.scenario_source import build_scenario
+from ilc_fmi.scenario.scenario_source import build_scenario
 
 # A scenario on the short reference of the controller tests (0.3 s): the ellipse's mismatch, no disturbance.
 SHORT_SOURCE = """

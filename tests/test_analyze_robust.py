@@ -16,9 +16,9 @@ from ilc_fmi.analysis import robust
 from ilc_fmi.analysis.analyze import analyze
 from ilc_fmi.analysis.analyze import plot as analyze_plot
 from ilc_fmi.cli import main
-from ilc_fmi.initial_state import joint_vector
-from ilc_fmi.results import MANIFEST, RunFolder
-from ilc_fmi.scenario import load_scenario
+from ilc_fmi.run.results import MANIFEST, RunFolder
+from ilc_fmi.scenario.initial_state import joint_vector
+from ilc_fmi.scenario.scenario import load_scenario
 
 ROW_KEYS = {"name": str, "differs": dict, "stable": bool, "monotonic": bool, "per_joint_max_gain": list,
             "seconds": float}

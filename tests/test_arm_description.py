@@ -97,7 +97,7 @@ def test_the_iiwa_parameter_vector_keeps_its_names_and_order():
 
 
 def test_the_iiwa_plant_variables_keep_their_value_references():
-    from ilc_fmi.plant.variables import model_variables
+    from ilc_fmi.fmu.plant.variables import model_variables
 
     arm = load_arm("iiwa14")
     vr = {v.name: v.vr for v in model_variables(arm)}
@@ -109,7 +109,7 @@ def test_the_iiwa_plant_variables_keep_their_value_references():
 
 
 def test_twelve_joints_get_value_references_that_do_not_collide():
-    from ilc_fmi.plant.variables import model_variables
+    from ilc_fmi.fmu.plant.variables import model_variables
 
     arm = load_arm(ARMS["chain12"])
     variables = model_variables(arm)

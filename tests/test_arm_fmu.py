@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 from ilc_fmi.arm import load_arm
 from ilc_fmi.arm.dynamics import dynamics_functions
 from ilc_fmi.arm.parameters import file_parameter_vector
-from ilc_fmi.plant import build_plant_fmu
+from ilc_fmi.fmu.plant import build_plant_fmu
 
 TEST_ARMS = Path(__file__).with_name("arms")
 ARMS = ("two_link", "chain12")

@@ -8,13 +8,13 @@ import pytest
 
 from ilc_fmi.arm import load_arm
 from ilc_fmi.build import build_reference
-from ilc_fmi.controller import build_controller_fmu, build_native_controller_fmu
-from ilc_fmi.plant import build_plant_fmu
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import build_scenario, source_arm
-from ilc_fmi.simulate import simulate
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.fmu.controller import build_controller_fmu, build_native_controller_fmu
+from ilc_fmi.fmu.plant import build_plant_fmu
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import build_scenario, source_arm
+from ilc_fmi.scenario.ssp import ScenarioError
+from ilc_fmi.task.reference_file import read_reference
 
 TWO_LINK = Path(__file__).with_name("arms") / "two_link.toml"
 SOURCE = """

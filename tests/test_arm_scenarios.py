@@ -9,10 +9,11 @@ from scenario_builds import native_twin
 from shipped_arms import SHIPPED
 from test_native_controller_ellipse import Q_TOLERANCE, TAU_TOLERANCE
 
-from ilc_fmi import cli, results
+from ilc_fmi import cli
 from ilc_fmi.arm import DEFAULT_ARM, load_arm
 from ilc_fmi.build import SCENARIO_DIR, build_arm, build_scenario, build_task_reference
-from ilc_fmi.simulate import simulate
+from ilc_fmi.run import results
+from ilc_fmi.run.simulate import simulate
 
 ARMS = [name for name in SHIPPED if name != DEFAULT_ARM]  # the paper's arm runs `ellipse`
 QUIET = {"echo": lambda line: None, "plots": False, "compact": True}

@@ -8,8 +8,8 @@ import pytest
 from benchmarks import dynamics, joints, python_loop
 from benchmarks.common import shipped_arms, trial_plant, trial_sources
 from ilc_fmi.arm import load_arm
-from ilc_fmi.reference import JointMotion, joint_motion_reference
-from ilc_fmi.scenario_source import read_source, source_arm
+from ilc_fmi.scenario.scenario_source import read_source, source_arm
+from ilc_fmi.task.reference import JointMotion, joint_motion_reference
 
 
 @pytest.mark.parametrize("n", [2, 3])

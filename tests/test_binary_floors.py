@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from ilc_fmi import binary_floor, toolchain
+from ilc_fmi.fmu import binary_floor, toolchain
 
 GLIBC_FLOOR = (2, 17)
 MACOS_FLOOR = (11, 0, 0)

@@ -11,14 +11,14 @@ import pytest
 from fmpy.util import read_csv
 from scenario_builds import SHORT_SOURCE
 
-from ilc_fmi import results
-from ilc_fmi import simulate as simulate_module
 from ilc_fmi.cli import DIVERGED, main
-from ilc_fmi.eta import duration_text
-from ilc_fmi.overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
-from ilc_fmi.report import convergence_table, number
-from ilc_fmi.results import ResultsError
-from ilc_fmi.simulate import Progress, divergence, simulate
+from ilc_fmi.run import results
+from ilc_fmi.run import simulate as simulate_module
+from ilc_fmi.run.eta import duration_text
+from ilc_fmi.run.report import convergence_table, number
+from ilc_fmi.run.results import ResultsError
+from ilc_fmi.run.simulate import Progress, divergence, simulate
+from ilc_fmi.scenario.overrides import SET_BY_THE_MASTER, SETTABLE_TRIAL_SETTINGS
 
 
 def quiet(*_):
@@ -61,7 +61,7 @@ def test_show_lists_every_parameter_with_value_unit_range_and_description(full_b
     described = json.loads(capsys.readouterr().out)
     shown = described["parameters"]
     # where a trial starts: the reference's first sample, and (ellipse starts settled) trial 0's q0, at rest
-    from ilc_fmi.reference_file import read_reference
+    from ilc_fmi.task.reference_file import read_reference
 
     reference = read_reference(full_build["reference"])
     assert described["start"]["q_d"] == reference.q_d[0].tolist()
@@ -355,8 +355,8 @@ def test_the_docs_list_every_scenario_key():
     from dataclasses import fields
 
     from ilc_fmi.locations import CHECKOUT
-    from ilc_fmi.scenario import TrialSettings
-    from ilc_fmi.scenario_source import SECTIONS
+    from ilc_fmi.scenario.scenario import TrialSettings
+    from ilc_fmi.scenario.scenario_source import SECTIONS
 
     if CHECKOUT is None:
         pytest.skip("the docs are in the checkout")
@@ -372,7 +372,7 @@ def test_the_docs_list_every_scenario_key():
 def test_listings_wrap_a_long_cell_in_its_column_on_a_terminal_and_keep_rows_whole_elsewhere(monkeypatch):
     import os
 
-    from ilc_fmi.console_table import table_text
+    from ilc_fmi.text.console_table import table_text
 
     class Terminal(io.StringIO):
         def isatty(self):
@@ -390,7 +390,7 @@ def test_listings_wrap_a_long_cell_in_its_column_on_a_terminal_and_keep_rows_who
 
 
 def test_a_sweeps_bar_counts_its_points_on_a_terminal_only():
-    from ilc_fmi.progress import PointsProgress
+    from ilc_fmi.run.progress import PointsProgress
 
     class Terminal(io.StringIO):
         def isatty(self):

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ilc_fmi.controller import law
-from ilc_fmi.controller.documentation import C_HOST_RECIPE
-from ilc_fmi.reference_file import read_reference
+from ilc_fmi.fmu.controller.documentation import C_HOST_RECIPE
+from ilc_fmi.laws import law
+from ilc_fmi.task.reference_file import read_reference
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = 10  # full trials, each must end with exit status 0

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from iiwa import IIWA, N_PARAMETERS, dynamics_functions, parameter_vector
 
-from ilc_fmi.controller import law
+from ilc_fmi.laws import law
 
 DT = 1e-3
 N = 1501  # 1.5 s

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from iiwa import PARAMETERS
 
-from ilc_fmi.controller import documentation
+from ilc_fmi.fmu.controller import documentation
 
 
 @pytest.fixture(scope="module")

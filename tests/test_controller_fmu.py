@@ -12,9 +12,10 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from iiwa import IIWA, PARAMETERS, dynamics_functions, parameter_vector
 
-from ilc_fmi.controller import build_controller_fmu, law, resample
-from ilc_fmi.controller.memory import write_memory
-from ilc_fmi.reference_file import Reference, read_reference, write_reference
+from ilc_fmi.fmu.controller import build_controller_fmu, resample
+from ilc_fmi.fmu.controller.memory import write_memory
+from ilc_fmi.laws import law
+from ilc_fmi.task.reference_file import Reference, read_reference, write_reference
 
 JOINTS = range(1, 8)
 OUTPUTS = ("tau", "tau_id", "tau_fb", "tau_ilc", "e")

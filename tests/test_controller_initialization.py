@@ -8,7 +8,7 @@ from fmpy.fmi1 import FMICallException
 from iiwa import dynamics_functions
 from test_native_controller import Controller
 
-from ilc_fmi.reference_file import read_reference
+from ilc_fmi.task.reference_file import read_reference
 
 OUTPUTS = ("tau", "tau_id", "tau_fb", "tau_ilc", "e")
 

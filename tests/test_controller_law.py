@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ilc_fmi.controller import law
+from ilc_fmi.laws import law
 
 ONES = np.ones(7)
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from ilc_fmi.controller import memory
-from ilc_fmi.controller.memory import LearningMemoryError, read_memory, write_memory
+from ilc_fmi.fmu.controller import memory
+from ilc_fmi.fmu.controller.memory import LearningMemoryError, read_memory, write_memory
 
 
 def test_round_trip_is_bit_exact(tmp_path):

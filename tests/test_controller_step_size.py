@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from scenario_builds import SHORT_SOURCE
 
-from ilc_fmi import results
-from ilc_fmi.controller import resample
-from ilc_fmi.master import Master
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import REFERENCE
-from ilc_fmi.simulate import simulate
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.fmu.controller import resample
+from ilc_fmi.run import results
+from ilc_fmi.run.master import Master
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import REFERENCE
+from ilc_fmi.scenario.ssp import ScenarioError
+from ilc_fmi.task.reference_file import read_reference
 
 TRIALS = 4  # trial 0 (no learning) and three learning updates
 STEPS = (0.001, 0.0005, 0.002)  # s

@@ -12,7 +12,7 @@ from cpu_dispatch import __cpu_features__, baseline_environment
 RESAMPLE = """
 import hashlib
 import numpy as np
-from ilc_fmi.controller import resample
+from ilc_fmi.fmu.controller import resample
 rng = np.random.default_rng(11)
 q, qd, qdd = (rng.normal(size=(50, 3)) for _ in range(3))
 print(hashlib.sha256(np.concatenate(resample.hermite5(0.01, q, qd, qdd, np.arange(45) * 0.0137)).tobytes()).hexdigest())

@@ -5,9 +5,9 @@ import tempfile
 import numpy as np
 import pytest
 
-from ilc_fmi.analysis import criteria
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.simulate import simulate
+from ilc_fmi.run import criteria
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.scenario import load_scenario
 
 
 def noisy(count, spread=0.05, seed=3):

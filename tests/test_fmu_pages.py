@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from iiwa import IIWA
 
-from ilc_fmi.controller import documentation, native_build
-from ilc_fmi.plant.documentation import SECTIONS as PLANT_SECTIONS
-from ilc_fmi.plant.documentation import documentation_html
-from ilc_fmi.reference_file import read_reference
+from ilc_fmi.fmu.controller import documentation, native_build
+from ilc_fmi.fmu.plant.documentation import SECTIONS as PLANT_SECTIONS
+from ilc_fmi.fmu.plant.documentation import documentation_html
+from ilc_fmi.task.reference_file import read_reference
 
 
 def check_contents_then_use(page, sections):

@@ -11,7 +11,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from ilc_fmi.reference_file import read_reference
+from ilc_fmi.task.reference_file import read_reference
 
 WARNINGS = ["-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 LANGUAGES = {"C99": ("gcc", ["-x", "c", "-std=c99"]), "C++11": ("g++", ["-x", "c++", "-std=c++11"])}

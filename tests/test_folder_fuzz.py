@@ -22,11 +22,11 @@ import numpy as np
 import pytest
 from scenario_builds import SHORT_SOURCE
 
-from ilc_fmi import master, results
 from ilc_fmi.cli import main
-from ilc_fmi.files import PART
-from ilc_fmi.owned_folder import MANIFEST, ResultsError
-from ilc_fmi.scenario_source import build_scenario
+from ilc_fmi.files.owned_folder import MANIFEST, ResultsError
+from ilc_fmi.files.regular import PART
+from ilc_fmi.run import master, results
+from ilc_fmi.scenario.scenario_source import build_scenario
 from ilc_fmi.sweep import driver, load_sweep, plan, run_sweep
 
 SEED = 20261218

@@ -17,16 +17,16 @@ from pathlib import Path
 import pytest
 from scenario_builds import SHORT_SOURCE
 
-from ilc_fmi import master, results
 from ilc_fmi.cli import main
-from ilc_fmi.owned_folder import OwnedFolder
-from ilc_fmi.results import ResultsError, RunFolder
-from ilc_fmi.scenario_source import build_scenario
-from ilc_fmi.simulate import simulate
+from ilc_fmi.files.owned_folder import OwnedFolder
+from ilc_fmi.files.zip_archive import write_zip
+from ilc_fmi.run import master, results
+from ilc_fmi.run.results import ResultsError, RunFolder
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.scenario_source import build_scenario
 from ilc_fmi.sweep import load_sweep, plan, run_sweep
 from ilc_fmi.sweep.driver import OUTPUTS, POINT_FOLDERS
 from ilc_fmi.sweep.table import read_table
-from ilc_fmi.zip_archive import write_zip
 
 
 def quiet(*_):
@@ -343,7 +343,7 @@ def test_a_temporary_file_left_by_a_killed_write_is_deleted_when_the_folder_is_n
     out = tmp_path / "out"
     writer = subprocess.Popen([sys.executable, "-c", f"""
 import time
-from ilc_fmi.results import RunFolder
+from ilc_fmi.run.results import RunFolder
 
 def write(f):
     f.write(b"x" * 100000)
@@ -375,7 +375,7 @@ def test_a_results_folder_that_is_a_file_is_refused_with_one_line(tmp_path):
 
 
 def test_without_names_relative_to_a_directory_the_rule_still_holds_by_path(tmp_path, monkeypatch):
-    from ilc_fmi import files
+    from ilc_fmi.files import regular as files
 
     monkeypatch.setattr(files, "_AT", False)  # as on Windows: no dir_fd
     out, victim = tmp_path / "out", tmp_path / "victim.txt"

@@ -18,13 +18,13 @@ from ilc_fmi.arm import ArmError, load_arm
 from ilc_fmi.arm.listing import arm_text
 from ilc_fmi.arm.urdf import UrdfError, arm_toml, read_chain
 from ilc_fmi.cli import main
-from ilc_fmi.controller import law, norm_optimal
-from ilc_fmi.master import TrialFailed
-from ilc_fmi.printed import MAX_LINE, escaped, names, one_line
-from ilc_fmi.scenario_source import read_source
-from ilc_fmi.simulate import _Memories, simulate
-from ilc_fmi.ssp import ScenarioError
-from ilc_fmi.toml_file import parse_toml
+from ilc_fmi.files.toml_file import parse_toml
+from ilc_fmi.laws import law, norm_optimal
+from ilc_fmi.run.master import TrialFailed
+from ilc_fmi.run.simulate import _Memories, simulate
+from ilc_fmi.scenario.scenario_source import read_source
+from ilc_fmi.scenario.ssp import ScenarioError
+from ilc_fmi.text.printed import MAX_LINE, escaped, names, one_line
 
 TWO_LINK = Path(__file__).with_name("arms") / "two_link.toml"
 INERTIAL = ('<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'

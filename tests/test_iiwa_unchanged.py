@@ -22,7 +22,7 @@ import pytest
 import scipy
 from cpu_dispatch import blas_kernel, widest_target
 
-from ilc_fmi.simulate import simulate
+from ilc_fmi.run.simulate import simulate
 
 RECORDED_WITH = {"numpy": "2.4.6", "scipy": "1.17.1", "casadi": "3.8.2", "machine": "x86_64 X86_V3 Haswell"}
 REFERENCE_SHA256 = "2b511b0ed827b275b99338320dc3553b6f62482d76e0eaf1717c9c74beecd10d"

@@ -3,7 +3,7 @@
 import numpy as np
 from iiwa import IIWA, dynamics_functions, parameter_vector
 
-from ilc_fmi.initial_state import settled_start
+from ilc_fmi.scenario.initial_state import settled_start
 
 ROBOT = IIWA
 KP = np.array([300.0, 250, 200, 150, 50, 40, 20])

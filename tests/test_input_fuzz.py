@@ -23,13 +23,13 @@ import numpy as np
 import pytest
 
 from ilc_fmi.cli import main
-from ilc_fmi.overrides import apply_overrides
 from ilc_fmi.regress import CaseError, load_case
-from ilc_fmi.results import ResultsError, read_summary
-from ilc_fmi.scenario import LIMITS, MAX_MAGNITUDE, load_scenario
-from ilc_fmi.scenario_source import read_source, unchanged_since_packed
-from ilc_fmi.simulate import simulate
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.run.results import ResultsError, read_summary
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.overrides import apply_overrides
+from ilc_fmi.scenario.scenario import LIMITS, MAX_MAGNITUDE, load_scenario
+from ilc_fmi.scenario.scenario_source import read_source, unchanged_since_packed
+from ilc_fmi.scenario.ssp import ScenarioError
 from ilc_fmi.sweep import SweepError, load_sweep, plan, run_sweep
 from ilc_fmi.sweep.plan import restore_state, scenario_state
 from ilc_fmi.sweep.table import read_table

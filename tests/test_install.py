@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from ilc_fmi import toolchain
+from ilc_fmi.files.toml_file import read_toml
+from ilc_fmi.fmu import toolchain
 from ilc_fmi.locations import CHECKOUT
-from ilc_fmi.ssp import ScenarioError
-from ilc_fmi.toml_file import read_toml
+from ilc_fmi.scenario.ssp import ScenarioError
 
 
 def run(command, **kwargs):
@@ -80,7 +80,7 @@ def test_a_wheel_installed_in_a_fresh_venv_runs_a_shipped_scenario_from_an_empty
     done = run([str(venv / "bin" / "ilc-fmi"), "sweeps"], cwd=empty, env=env)
     assert [line.split()[0] for line in done.stdout.splitlines()[1:]] == sorted(
         p.stem for p in (CHECKOUT / "sweeps").glob("*.toml"))
-    found = run([str(python), "-c", "from ilc_fmi.catalog import find_sweep; print(find_sweep('gamma_kp'))"],
+    found = run([str(python), "-c", "from ilc_fmi.scenario.catalog import find_sweep; print(find_sweep('gamma_kp'))"],
                 cwd=empty, env=env).stdout.strip()
     assert Path(found).is_relative_to(site) and Path(found).is_file()  # the wheel's copy, by name
     assert sorted(p.relative_to(site).as_posix() for p in site.rglob("*") if "__pycache__" not in p.parts) == \

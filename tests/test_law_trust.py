@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from scenario_builds import SHORT_SOURCE
 
-from ilc_fmi.law_trust import ENVIRONMENT, check_law, trusted_modules
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.scenario.law_trust import ENVIRONMENT, check_law, trusted_modules
+from ilc_fmi.scenario.ssp import ScenarioError
 from ilc_fmi.sweep import load_sweep, plan, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]

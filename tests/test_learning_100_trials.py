@@ -1,7 +1,7 @@
 """Learning keeps converging: 100 trials of `ideal` and `ellipse` with their defaults (slow: about a minute each).
 
 They run with the native controller, which computes what the Python-backed one does to the bit
-(test_native_controller_ellipse), in less time, and are judged by `ilc_fmi.analysis.criteria`. `ideal`
+(test_native_controller_ellipse), in less time, and are judged by `ilc_fmi.run.criteria`. `ideal`
 repeats exactly from trial to trial: its RMS error over all joints never rises more than 10 % above its
 running minimum. `ellipse` has what differs from trial to trial, and a trial's RMS varies with its draw by
 itself: with no model error and no learning the same trials spread by 5 % (std / mean) and rise 25 % above
@@ -22,13 +22,13 @@ import pytest
 from iiwa import IIWA
 from scipy.signal import lfilter
 
-from ilc_fmi.analysis import criteria
 from ilc_fmi.analysis.siso import carried_noise_factor, scenario_table
-from ilc_fmi.initial_state import parameter_value
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import REFERENCE
-from ilc_fmi.simulate import disturbance_alone, simulate
+from ilc_fmi.run import criteria
+from ilc_fmi.run.simulate import disturbance_alone, simulate
+from ilc_fmi.scenario.initial_state import parameter_value
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import REFERENCE
+from ilc_fmi.task.reference_file import read_reference
 
 TRIALS = 100
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ilc_fmi.master import Master
-from ilc_fmi.scenario import load_scenario
+from ilc_fmi.run.master import Master
+from ilc_fmi.scenario.scenario import load_scenario
 
 pytest.importorskip("libcosimpy")
 

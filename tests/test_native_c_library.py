@@ -22,10 +22,11 @@ import pytest
 import scipy.signal
 from cpu_dispatch import baseline_environment
 
-from ilc_fmi import toolchain
-from ilc_fmi.controller import law, memory, resample
-from ilc_fmi.controller.memory import LearningMemoryError
-from ilc_fmi.reference_file import Reference, ReferenceError, columns, read_reference, write_reference
+from ilc_fmi.fmu import toolchain
+from ilc_fmi.fmu.controller import memory, resample
+from ilc_fmi.fmu.controller.memory import LearningMemoryError
+from ilc_fmi.laws import law
+from ilc_fmi.task.reference_file import Reference, ReferenceError, columns, read_reference, write_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLER_SOURCES = ROOT / "fmu_src" / "controller"
@@ -697,8 +698,8 @@ def test_hermite5_is_resample_hermite5(lib, ellipse_reference_csv, h):
 BASELINE_HERMITE5 = """
 import sys
 import numpy as np
-from ilc_fmi.controller import resample
-from ilc_fmi.reference_file import read_reference
+from ilc_fmi.fmu.controller import resample
+from ilc_fmi.task.reference_file import read_reference
 ref = read_reference(sys.argv[1])
 np.savez(sys.argv[3], *resample.hermite5(ref.dt, ref.q_d, ref.qd_d, ref.qdd_d,
                                           resample.grid(ref.time[-1], float(sys.argv[2]))))

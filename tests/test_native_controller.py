@@ -22,12 +22,12 @@ from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK, fmi2
 from fmpy.validation import validate_fmu
 from iiwa import PARAMETERS, parameter_vector
 
-from ilc_fmi import toolchain
-from ilc_fmi.controller.native_build import build_native_controller_fmu
-from ilc_fmi.fmu_log import fmu_log
-from ilc_fmi.reference_file import Reference, read_reference, write_reference
-from ilc_fmi.ssp import ScenarioError
-from ilc_fmi.toml_file import read_toml
+from ilc_fmi.files.toml_file import read_toml
+from ilc_fmi.fmu import toolchain
+from ilc_fmi.fmu.controller.native_build import build_native_controller_fmu
+from ilc_fmi.run.fmu_log import fmu_log
+from ilc_fmi.scenario.ssp import ScenarioError
+from ilc_fmi.task.reference_file import Reference, read_reference, write_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 # Native C against numpy, on any CPU. On the reference's own samples both compute the same sums in

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from ilc_fmi import results
-from ilc_fmi.simulate import simulate
+from ilc_fmi.run import results
+from ilc_fmi.run.simulate import simulate
 
 Q_TOLERANCE = 1e-9  # rad
 TAU_TOLERANCE = 1e-7  # N.m

@@ -1,11 +1,11 @@
-"""The norm-optimal law (ilc_fmi.controller.norm_optimal): its Riccati solution against a direct dense solve of
+"""The norm-optimal law (ilc_fmi.laws.norm_optimal): its Riccati solution against a direct dense solve of
 the same quadratic problem, with the lifted map built by simulating the loop sample by sample."""
 
 import numpy as np
 import pytest
 
-from ilc_fmi.controller import norm_optimal
-from ilc_fmi.controller.linear_model import zero_order_hold
+from ilc_fmi.laws import norm_optimal
+from ilc_fmi.laws.linear_model import zero_order_hold
 
 JOINTS, SAMPLES, DT = 2, 50, 1e-3
 

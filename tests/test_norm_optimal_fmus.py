@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from test_native_controller import _ellipse_settings, _run_trial
 
-from ilc_fmi.analysis import criteria
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.simulate import simulate
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.run import criteria
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.ssp import ScenarioError
+from ilc_fmi.task.reference_file import read_reference
 
 # N.m, as the pd law's two implementations agree (tests/test_native_controller.py); open loop the two differ by
 # up to 9e-14 N.m in trial 0, on the reference's grid and at 1.5 ms, with numpy's BLAS kernel with or without

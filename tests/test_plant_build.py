@@ -17,7 +17,7 @@ from fmpy.validation import validate_fmu
 from iiwa import IIWA
 from lxml import etree
 
-from ilc_fmi.plant import build_plant_fmu
+from ilc_fmi.fmu.plant import build_plant_fmu
 
 SCHEMA = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
 

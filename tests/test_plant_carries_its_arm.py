@@ -16,7 +16,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from ilc_fmi.arm import load_arm
-from ilc_fmi.plant import build_plant_fmu
+from ilc_fmi.fmu.plant import build_plant_fmu
 
 TEST_ARMS = Path(__file__).with_name("arms")
 

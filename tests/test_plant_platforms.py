@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
-from ilc_fmi import binary_floor, toolchain
-from ilc_fmi.plant import build_plant_fmu
+from ilc_fmi.fmu import binary_floor, toolchain
+from ilc_fmi.fmu.plant import build_plant_fmu
 
 FMI2_FUNCTIONS = 44
 FMI3_FUNCTIONS = 75  # the FMI3_Export declarations of fmi3Functions.h

@@ -9,9 +9,9 @@ import pytest
 from packaging.requirements import Requirement
 from packaging.specifiers import SpecifierSet
 
+from ilc_fmi.files.toml_file import read_toml
 from ilc_fmi.locations import CHECKOUT
-from ilc_fmi.ssp import ScenarioError
-from ilc_fmi.toml_file import read_toml
+from ilc_fmi.scenario.ssp import ScenarioError
 
 needs_checkout = pytest.mark.skipif(CHECKOUT is None, reason="reads the checkout's pyproject.toml")
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from iiwa import IIWA, kinematics_functions
 
-from ilc_fmi.reference import Ellipse, ellipse_reference, table_ii, timing_law, tool_path
-from ilc_fmi.reference_file import Reference, ReferenceError, columns, read_reference, write_reference
+from ilc_fmi.task.reference import Ellipse, ellipse_reference, table_ii, timing_law, tool_path
+from ilc_fmi.task.reference_file import Reference, ReferenceError, columns, read_reference, write_reference
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,8 @@ import numpy as np
 from iiwa import kinematics_functions
 from PIL import Image
 
-from ilc_fmi import report, results
-from ilc_fmi.simulate import simulate
+from ilc_fmi.run import report, results
+from ilc_fmi.run.simulate import simulate
 
 
 def quiet(*_):

@@ -5,10 +5,10 @@ import zipfile
 import pytest
 from scenario_builds import SHORT_SOURCE, replace_text, rewrite_member
 
-from ilc_fmi import results
 from ilc_fmi.cli import main
-from ilc_fmi.scenario_source import build_scenario
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.run import results
+from ilc_fmi.scenario.scenario_source import build_scenario
+from ilc_fmi.scenario.ssp import ScenarioError
 
 
 def simulate_error(capsys, archive, out):
@@ -134,7 +134,7 @@ def test_a_bad_scenario_source_names_file_and_key(tmp_path, plant_fmu, controlle
 
 
 def test_an_archive_that_unpacks_too_large_is_refused(make_short_archive, tmp_path, monkeypatch):
-    from ilc_fmi import ssp
+    from ilc_fmi.scenario import ssp
 
     monkeypatch.setattr(ssp, "MAX_UNPACKED_BYTES", 50_000)  # the plant FMU alone is larger
     with pytest.raises(ScenarioError, match="bytes, more than the 50,000 allowed"):

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.ssp import ScenarioError
 
 CASES = 320
 SEED = 20261216

@@ -16,12 +16,12 @@ import pytest
 from scipy.linalg import expm
 
 from ilc_fmi import cli
-from ilc_fmi.reference import Ellipse
+from ilc_fmi.files.toml_file import parse_toml
+from ilc_fmi.new_scenario import COMMUNICATION_DELAY, scenario_text
 from ilc_fmi.task import ellipse_task as E
 from ilc_fmi.task.arm_view import ArmView, arm_view
 from ilc_fmi.task.gains import coupling_scale, joint_inertia, pd_gains
-from ilc_fmi.task.new_scenario import COMMUNICATION_DELAY, scenario_text
-from ilc_fmi.toml_file import parse_toml
+from ilc_fmi.task.reference import Ellipse
 
 
 def _rot_x(angle):
@@ -255,7 +255,7 @@ def test_scenario_new_calls_a_link_that_points_nowhere_an_existing_file(tmp_path
 def test_a_bad_reference_table_is_refused_on_one_line(tmp_path, table, message):
     from ilc_fmi.arm import load_arm
     from ilc_fmi.build import build_task_reference
-    from ilc_fmi.ssp import ScenarioError
+    from ilc_fmi.scenario.ssp import ScenarioError
 
     rows = {"start_posture_deg": "[0, 20, 0, -90, 0, 60, 0]", "semi_axis_x": "0.105", "semi_axis_y": "0.055",
             "direction": "-1"}

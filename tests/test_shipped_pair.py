@@ -9,7 +9,7 @@ from fmpy.fmi2 import FMU2Slave
 from iiwa import IIWA
 
 from ilc_fmi.build import build_arm
-from ilc_fmi.reference_file import read_reference
+from ilc_fmi.task.reference_file import read_reference
 
 JOINTS = range(1, 8)
 

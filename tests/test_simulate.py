@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from ilc_fmi import results
-from ilc_fmi.simulate import simulate
+from ilc_fmi.run import results
+from ilc_fmi.run.simulate import simulate
 
 
 class Interrupt:
@@ -91,7 +91,7 @@ def test_nominal_has_little_to_learn_and_learns_it(full_build, tmp_path):
 def test_controller_sees_the_plant_at_the_same_communication_point(make_short_archive, controller_reference,
                                                                    tmp_path):
     """Row n: the controller's tau_fb is computed from the plant's q(t_n), qd(t_n) (the coupling order)."""
-    from ilc_fmi.reference_file import read_reference
+    from ilc_fmi.task.reference_file import read_reference
 
     run(make_short_archive(), tmp_path, trials=1)
     _, s = results.read_signals(results.trial_file(tmp_path, 0))
@@ -142,9 +142,9 @@ def test_fmu_messages_after_a_master_is_gone_do_not_crash(make_short_archive, tm
 import gc
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
-from ilc_fmi.master import Master
-from ilc_fmi.reference_file import read_reference
-from ilc_fmi.scenario import load_scenario
+from ilc_fmi.run.master import Master
+from ilc_fmi.task.reference_file import read_reference
+from ilc_fmi.scenario.scenario import load_scenario
 scenario = load_scenario({str(make_short_archive())!r}, {str(tmp_path / "unpacked")!r})
 time = read_reference(scenario.root / "resources" / "reference.csv").time
 with Master(scenario, time) as master:
@@ -169,8 +169,8 @@ def test_disturbance_alone_runs_trials_like_the_floor_and_learns_nothing(make_sh
     """Every trial with the plant's own model and gamma 0: trial 0 is the floor, and no trial learns."""
     from scenario_builds import SHORT_SOURCE
 
-    from ilc_fmi.scenario import load_scenario
-    from ilc_fmi.simulate import disturbance_alone
+    from ilc_fmi.run.simulate import disturbance_alone
+    from ilc_fmi.scenario.scenario import load_scenario
 
     archive = make_short_archive(SHORT_SOURCE.replace("count = 3", "count = 2\nfloor = true"))
     with_model_error, _ = run(archive, tmp_path / "learned")

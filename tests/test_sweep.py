@@ -16,12 +16,12 @@ from pathlib import Path
 
 import pytest
 
-from ilc_fmi import results
-from ilc_fmi import simulate as simulate_module
-from ilc_fmi.catalog import find_sweep
 from ilc_fmi.cli import DIVERGED, main
 from ilc_fmi.locations import SWEEP_DIR
-from ilc_fmi.simulate import simulate
+from ilc_fmi.run import results
+from ilc_fmi.run import simulate as simulate_module
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.catalog import find_sweep
 from ilc_fmi.sweep import SweepError, load_sweep, plan, run_sweep
 from ilc_fmi.sweep.execute import run_point
 from ilc_fmi.sweep.table import read_table

@@ -3,7 +3,7 @@ and adds nothing to the file."""
 
 import pytest
 
-from ilc_fmi.toml_file import parse_toml, toml_key, toml_string
+from ilc_fmi.files.toml_file import parse_toml, toml_key, toml_string
 
 TEXTS = ["plain", "", 'x"\n[controller]\nlaw = "venv.__main__:X"\nswallow = """', "'''", '"""', "back\\slash\\",
          "tab\tcr\rff\fbs\b", "".join(chr(c) for c in range(32)) + "\x7f", "é ü 漢字 🙂 \u2028", "# not a comment",

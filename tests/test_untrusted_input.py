@@ -18,16 +18,18 @@ import numpy as np
 import pytest
 from scenario_builds import SHORT_SOURCE, replace_text, rewrite_member
 
-from ilc_fmi import build, files, results
+from ilc_fmi import build
 from ilc_fmi.cli import main
-from ilc_fmi.controller.memory import LearningMemoryError, read_memory, write_memory
-from ilc_fmi.master import Master, TrialFailed
-from ilc_fmi.reference_file import ReferenceError, read_reference
-from ilc_fmi.results import ResultsError, RunFolder
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import REFERENCE
-from ilc_fmi.simulate import simulate
-from ilc_fmi.ssp import ScenarioError
+from ilc_fmi.files import regular as files
+from ilc_fmi.fmu.controller.memory import LearningMemoryError, read_memory, write_memory
+from ilc_fmi.run import results
+from ilc_fmi.run.master import Master, TrialFailed
+from ilc_fmi.run.results import ResultsError, RunFolder
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import REFERENCE
+from ilc_fmi.scenario.ssp import ScenarioError
+from ilc_fmi.task.reference_file import ReferenceError, read_reference
 
 SSD = "SystemStructure.ssd"
 PLANT_SSV, CONTROLLER_SSV = "resources/plant.ssv", "resources/controller.ssv"
@@ -136,7 +138,7 @@ def test_a_lock_held_by_another_process_is_seen_and_released_when_it_dies(tmp_pa
     out = tmp_path / "out"
     holder = subprocess.Popen([sys.executable, "-c", f"""
 import sys, time
-from ilc_fmi.results import RunFolder
+from ilc_fmi.run.results import RunFolder
 with RunFolder({str(out)!r}):
     print("locked", flush=True)
     time.sleep(60)
@@ -253,8 +255,8 @@ def test_reading_a_device_or_a_fifo_is_refused_at_once(tmp_path):
     os.mkfifo(fifo)
     # In a child process with a timeout: a reader that blocked on the FIFO would hang the suite.
     script = f"""
-from ilc_fmi.reference_file import read_reference, ReferenceError
-from ilc_fmi.controller.memory import read_memory, LearningMemoryError
+from ilc_fmi.task.reference_file import read_reference, ReferenceError
+from ilc_fmi.fmu.controller.memory import read_memory, LearningMemoryError
 for path in ({str(fifo)!r}, "/dev/zero"):
     for read, error in ((read_reference, ReferenceError), (lambda p: read_memory(p, 10), LearningMemoryError)):
         try:
@@ -277,7 +279,7 @@ def test_a_memory_header_claiming_a_huge_array_is_refused_without_allocating_it(
 
 
 def test_a_reference_larger_than_the_limit_is_refused(tmp_path, monkeypatch, controller_reference):
-    from ilc_fmi import reference_file
+    from ilc_fmi.task import reference_file
 
     monkeypatch.setattr(reference_file, "MAX_BYTES", 1000)
     with pytest.raises(ReferenceError, match="larger than the 1,000 allowed"):
@@ -391,7 +393,7 @@ def test_an_archive_path_leading_outside_is_refused(make_short_archive, tmp_path
 
 
 def test_a_link_inside_the_archive_folder_that_leads_out_is_refused(tmp_path):
-    from ilc_fmi.ssp import member_path
+    from ilc_fmi.scenario.ssp import member_path
 
     root = tmp_path / "root"
     root.mkdir()
@@ -402,7 +404,7 @@ def test_a_link_inside_the_archive_folder_that_leads_out_is_refused(tmp_path):
 
 def test_the_fmus_in_an_archive_unpack_within_the_scenarios_byte_budget(make_short_archive, tmp_path,
                                                                         monkeypatch):
-    from ilc_fmi import ssp
+    from ilc_fmi.scenario import ssp
 
     archive = make_short_archive()
     with zipfile.ZipFile(archive) as z:

@@ -18,11 +18,11 @@ import pytest
 from scenario_builds import replace_text, rewrite_member
 
 from ilc_fmi.cli import main
-from ilc_fmi.results import read_summary
-from ilc_fmi.scenario import load_scenario
-from ilc_fmi.scenario_source import read_source, unchanged_since_packed
-from ilc_fmi.simulate import simulate
-from ilc_fmi.ssp import Budget, ScenarioError, extract_zip
+from ilc_fmi.run.results import read_summary
+from ilc_fmi.run.simulate import simulate
+from ilc_fmi.scenario.scenario import load_scenario
+from ilc_fmi.scenario.scenario_source import read_source, unchanged_since_packed
+from ilc_fmi.scenario.ssp import Budget, ScenarioError, extract_zip
 from ilc_fmi.sweep import SweepError, load_sweep
 from ilc_fmi.sweep.table import read_table
 
@@ -426,7 +426,8 @@ def test_a_fifo_with_the_archives_name_does_not_block_packing(tmp_path):
     answered at once (not ours), never opened for reading, which would wait for a writer for ever."""
     fifo = tmp_path / "mine.ssp"
     os.mkfifo(fifo)
-    script = f"from ilc_fmi.scenario_source import unchanged_since_packed; print(unchanged_since_packed({str(fifo)!r}))"
+    script = ("from ilc_fmi.scenario.scenario_source import unchanged_since_packed; "
+              f"print(unchanged_since_packed({str(fifo)!r}))")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr[-1000:]
     assert done.stdout.strip() == "False"

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ilc_fmi import results
 from ilc_fmi.cli import main
-from ilc_fmi.controller import law
-from ilc_fmi.controller.user_law import LawError, load_law, next_tau_ilc
-from ilc_fmi.master import TrialFailed
-from ilc_fmi.simulate import simulate
+from ilc_fmi.laws import law
+from ilc_fmi.laws.user_law import LawError, load_law, next_tau_ilc
+from ilc_fmi.run import results
+from ilc_fmi.run.master import TrialFailed
+from ilc_fmi.run.simulate import simulate
 
 FMU_DOCS = Path(__file__).resolve().parents[1] / "docs" / "fmus.md"
 

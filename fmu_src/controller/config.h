@@ -12,7 +12,7 @@
 #define MODEL_EXCHANGE_SUPPORTED 0
 #define FMU_STATE_SUPPORTED 0 /* the model data own heap memory */
 
-/* As in ilc_fmi/controller/slave.py: masters with integer clocks round the step (libcosim steps whole
+/* As in ilc_fmi/fmu/controller/slave.py: masters with integer clocks round the step (libcosim steps whole
    nanoseconds), both stay far below half a sample. */
 #define STEP_TOLERANCE 1e-5 /* relative, on the communication step size */
 #define GRID_TOLERANCE 0.05 /* in samples, on the communication point */

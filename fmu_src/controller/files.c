@@ -1,4 +1,4 @@
-/* Bounded reads of regular files and atomic replacement of regular files (see files.h, ilc_fmi/files.py). */
+/* Bounded reads of regular files and atomic replacement of regular files (see files.h, ilc_fmi/files/regular.py). */
 #ifdef _WIN32
 #define _CRT_RAND_S /* rand_s: random numbers without global state */
 #else

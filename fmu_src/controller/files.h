@@ -1,5 +1,5 @@
 /* Files named by a host (reference, learning memories): read only regular files of bounded size, replace
- * only regular files, atomically. The C twin of ilc_fmi/files.py, with the same rules and messages.
+ * only regular files, atomically. The C twin of ilc_fmi/files/regular.py, with the same rules and messages.
  *
  * Every function that can fail returns 0 on success and -1 on failure, with a one-line reason in `msg`
  * (msg_size bytes) that does not name the file: the caller prefixes it with the path and what the file is.

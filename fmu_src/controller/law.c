@@ -1,4 +1,4 @@
-/* The learning law (law.h): the same operations in the same order as ilc_fmi/controller/law.py, so that the
+/* The learning law (law.h): the same operations in the same order as ilc_fmi/laws/law.py, so that the
  * two agree to the last bit wherever numpy and C round alike. */
 #include "law.h"
 

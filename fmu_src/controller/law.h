@@ -1,4 +1,4 @@
-/* The learning law of the controller, the paper's eqs. (3)-(6): the C twin of ilc_fmi/controller/law.py.
+/* The learning law of the controller, the paper's eqs. (3)-(6): the C twin of ilc_fmi/laws/law.py.
  *
  *   tau      = tau_ilc + tau_id + tau_fb                 (3)
  *   tau_fb   = Kp e + Kd de,  e = q_d - q,  de = qd_d - qd (5)

@@ -1,5 +1,5 @@
 /* The learning controller as a model of the model interface (model.h): the behaviour of the Python-backed
- * controller (ilc_fmi/controller/slave.py), with its messages, over the law (law.c), the reference reader,
+ * controller (ilc_fmi/fmu/controller/slave.py), with its messages, over the law (law.c), the reference reader,
  * the resampling, the Q-filter and the learning memory.
  *
  * Leaving initialization reads the reference and the memory, computes tau_id over the reference (or keeps

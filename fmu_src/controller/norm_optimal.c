@@ -1,4 +1,4 @@
-/* The norm-optimal learning law: see norm_optimal.h and ilc_fmi/controller/norm_optimal.py, whose steps and
+/* The norm-optimal learning law: see norm_optimal.h and ilc_fmi/laws/norm_optimal.py, whose steps and
  * messages this follows. Matrices are row-major; the loop's state is z = (dq, dqd, b_0 .. b_D, [dq before]),
  * b_j the command of sample n - 1 - j, which the arm applies (b_D) or has yet to.
  */

@@ -1,4 +1,4 @@
-/* The norm-optimal learning law (law = "norm-optimal"): the C twin of ilc_fmi/controller/norm_optimal.py.
+/* The norm-optimal learning law (law = "norm-optimal"): the C twin of ilc_fmi/laws/norm_optimal.py.
  *
  * The update du = tau_ilc' - tau_ilc minimises sum_n (e[n] - dq[n])' Qe (e[n] - dq[n]) + du[n]' R du[n] over
  * the trial, dq the change of position du makes in the controller's nominal model linearised along the

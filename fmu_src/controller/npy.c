@@ -1,4 +1,4 @@
-/* The learning memory as a NumPy .npy file (see npy.h and ilc_fmi/controller/memory.py).
+/* The learning memory as a NumPy .npy file (see npy.h and ilc_fmi/fmu/controller/memory.py).
  *
  * Values are converted to and from little-endian bytes with shifts, so the file is the same on any host;
  * only the IEEE 754 binary64 format of double is assumed (checked below).

@@ -1,4 +1,4 @@
-/* The learning memory: tau_ilc of one trial in a NumPy .npy file (format of ilc_fmi/controller/memory.py):
+/* The learning memory: tau_ilc of one trial in a NumPy .npy file (format of ilc_fmi/fmu/controller/memory.py):
  * float64, shape (N, n) for n joints, C order (Fortran order is read too), little-endian. Messages are
  * memory.py's. The number of joints is an argument, as the Q-filter's and the resampling's columns are.
  */

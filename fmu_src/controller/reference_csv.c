@@ -1,4 +1,4 @@
-/* The reference CSV, read as ilc_fmi/reference_file.py reads it with numpy.loadtxt (see reference_csv.h).
+/* The reference CSV, read as ilc_fmi/task/reference_file.py reads it with numpy.loadtxt (see reference_csv.h).
  *
  * Numbers are parsed by strtod in a "C" locale object made for the call (strtod_l), so the host's
  * LC_NUMERIC (a comma-decimal locale, say) cannot change them; a correctly rounded strtod gives the

@@ -1,4 +1,4 @@
-/* The reference trajectory file (format of ilc_fmi/reference_file.py): one header line
+/* The reference trajectory file (format of ilc_fmi/task/reference_file.py): one header line
  * `time,q_d[1],...,q_d[n],qd_d[1],...,qd_d[n],qdd_d[1],...,qdd_d[n]` for n joints, then one row of 1 + 3 n
  * numbers per sample, equally spaced from time 0. Numbers are parsed independently of the host's locale.
  * The number of joints expected is an argument, as the Q-filter's and the resampling's columns are.

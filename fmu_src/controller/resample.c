@@ -1,4 +1,4 @@
-/* The reference on another time grid, as ilc_fmi/controller/resample.py computes it (see resample.h).
+/* The reference on another time grid, as ilc_fmi/fmu/controller/resample.py computes it (see resample.h).
  *
  * The arithmetic follows numpy's order (powers by pow, the basis weights as powers @ _BASIS.T, then the
  * sum over the six knots from the first) so that the results agree with Python's to the last bit on an

@@ -1,4 +1,4 @@
-/* The reference on another time grid (as ilc_fmi/controller/resample.py): a quintic Hermite spline through
+/* The reference on another time grid (as ilc_fmi/fmu/controller/resample.py): a quintic Hermite spline through
  * q_d, qd_d and qdd_d on each reference interval; the resampled q_d, qd_d and qdd_d are its value and
  * its first and second derivatives at t_m = m h, so the three stay consistent.
  */

@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 
 from ..arm.dynamics import dynamics_functions
-from ..controller.user_law import SHIPPED as SHIPPED_LAW
-from ..initial_state import nominal_parameter_vector, parameter_value, plant_parameter_vector
-from ..law_settings import check_law_settings
-from ..law_trust import check_scenario_law
-from ..overrides import apply_overrides
-from ..reference_file import read_reference
-from ..results import ANALYSIS_PLOT
-from ..scenario import load_scenario
-from ..scenario_source import REFERENCE
-from ..ssp import ScenarioError
+from ..laws.user_law import SHIPPED as SHIPPED_LAW
+from ..run.results import ANALYSIS_PLOT
+from ..scenario.initial_state import nominal_parameter_vector, parameter_value, plant_parameter_vector
+from ..scenario.law_settings import check_law_settings
+from ..scenario.law_trust import check_scenario_law
+from ..scenario.overrides import apply_overrides
+from ..scenario.scenario import load_scenario
+from ..scenario.scenario_source import REFERENCE
+from ..scenario.ssp import ScenarioError
+from ..task.reference_file import read_reference
 from . import trial_map
 from .linearised import UnstableLoop, model_responses
 from .loop import scenario_loop
@@ -47,7 +47,7 @@ def _torque_mismatch(arm, reference, p_plant, p_nominal):
 def analyze(archive, overrides=None, model="plant", routes=ROUTES, echo=lambda line: None, trusted_laws=()):
     """The figures of each route ({route: {...}}) and what they were computed from; the measured route runs a
     law that is not shipped only when its module is in `trusted_laws` or ILC_FMI_TRUSTED_LAWS (`law_trust`)."""
-    from ..simulate import _check_time_grid
+    from ..run.simulate import _check_time_grid
 
     if model not in MODELS:
         raise ScenarioError(f"--model {model}: choose one of {', '.join(MODELS)}")

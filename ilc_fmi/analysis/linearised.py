@@ -18,8 +18,8 @@ coupling of the joints in the response, as the trials have them, at the cost of 
 import numpy as np
 
 from ..arm.jacobians import rnea_jacobians
-from ..controller.law import next_tau_ilc
-from ..controller.linear_model import jacobians_along, state_space, zero_order_hold
+from ..laws.law import next_tau_ilc
+from ..laws.linear_model import jacobians_along, state_space, zero_order_hold
 
 GROWTH_LIMIT = 1e6  # times the largest pulse: a response that grows this far comes from an unstable loop
 

@@ -1,6 +1,6 @@
 """The closed loop of a scenario's trials as the trial-to-trial analysis sees it: gains, delays, learning.
 
-Timing (`ilc_fmi.master`, the plant's `model_do_step`): the controller measures q(t_n) and answers with
+Timing (`ilc_fmi.run.master`, the plant's `model_do_step`): the controller measures q(t_n) and answers with
 tau_n; the plant applies over step n the command it received `input_delay` steps earlier plus a jitter of
 0..`input_jitter` steps drawn per step from (seed, trial, n), never an older one than the step before
 applied, of the commands tau_0, tau_1, ... that reached it one step after they were computed. So the
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..initial_state import joint_vector, parameter_value
+from ..scenario.initial_state import joint_vector, parameter_value
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _JITTER_SALT = 0x7A11  # the plant's salt of the jitter's stream

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import results
-from ..controller.memory import read_memory, write_memory
-from ..initial_state import trial_start
-from ..master import Master, TrialFailed
+from ..fmu.controller.memory import read_memory, write_memory
+from ..run import results
+from ..run.master import Master, TrialFailed
+from ..scenario.initial_state import trial_start
 
 TRIAL = 1  # the trial index every identification trial runs as (trial 0 reads no memory)
 UNQUANTISED = {"plant.encoder_resolution": "0"}

@@ -1,7 +1,7 @@
 """`ilc-fmi analyze SCENARIO --robust`: the trial-to-trial map over a set of plants around the scenario's.
 
 The controller stays as the scenario has it; the real arm it meets varies. Each plant of the set is the
-scenario's plant with one change, made as `--set` values (`ilc_fmi.overrides`), so every variant is checked
+scenario's plant with one change, made as `--set` values (`ilc_fmi.scenario.overrides`), so every variant is checked
 as a user's value is; `--set` values apply to every plant, so a set around another plant (a heavier
 payload, a longer delay) is `--robust --set plant.payload_mass=5`. The default set (`default_plants`):
 
@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..arm.parameters import link_values
-from ..initial_state import joint_vector, parameter_value
-from ..overrides import apply_overrides
-from ..scenario import load_scenario
+from ..scenario.initial_state import joint_vector, parameter_value
+from ..scenario.overrides import apply_overrides
+from ..scenario.scenario import load_scenario
 from . import analyze as single
 
 PAYLOADS = (0.0, 5.0)  # kg

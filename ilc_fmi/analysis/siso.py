@@ -25,7 +25,7 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.signal import butter, freqz
 
-from ..controller.law import Q_FILTER_ORDER
+from ..laws.law import Q_FILTER_ORDER
 
 
 def _zoh(J, b, dt):
@@ -88,7 +88,7 @@ def scenario_table(scenario, reference):
     and the plant's communication delay at its worst (input_delay + input_jitter steps)."""
     from ..arm.dynamics import dynamics_functions
     from ..arm.parameters import layout
-    from ..initial_state import joint_vector, parameter_value, plant_parameter_vector
+    from ..scenario.initial_state import joint_vector, parameter_value, plant_parameter_vector
 
     plant, controller, arm = scenario.units["plant"], scenario.units["controller"], scenario.arm
     p = plant_parameter_vector(plant, arm)

@@ -9,9 +9,9 @@ functions made for an arm are made once.
 import hashlib
 from pathlib import Path
 
-from ..files import read_regular_file
+from ..files.regular import read_regular_file
+from ..files.toml_file import parse_toml
 from ..locations import ARM_DIR
-from ..toml_file import parse_toml
 from .description import MAX_ARM_BYTES, Arm, ArmError, check_arm
 
 DEFAULT_ARM = "iiwa14"  # the paper's arm: what a scenario without `arm =` runs

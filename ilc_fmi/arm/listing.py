@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from ..console_table import table_text
-from ..printed import escaped
-from ..toml_file import parse_toml
+from ..files.toml_file import parse_toml
+from ..text.console_table import table_text
+from ..text.printed import escaped
 from .catalog import LOCAL_DIR, arm_files, load_arm
 from .description import ArmError
 

@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from lxml import etree
 
-from ..files import read_regular_file
-from ..printed import names
-from ..suggest import did_you_mean
-from ..toml_file import toml_string
+from ..files.regular import read_regular_file
+from ..files.toml_file import toml_string
+from ..text.printed import names
+from ..text.suggest import did_you_mean
 from . import posture
 from .description import (
     MAX_ANGLE,
@@ -38,7 +38,7 @@ from .description import (
     MAX_INERTIA,
     MAX_LENGTH,
     MAX_MASS,
-    TRIANGLE_TOLERANCE,  # the arm file reader's, so what import writes reads back
+    TRIANGLE_TOLERANCE,
     unit_axis,
     within,
 )

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import write_atomically
+from ..files.regular import write_atomically
 from ..locations import REGRESSION_DIR
 from . import report
 from .cases import Case, CaseError, Tolerance, load_case

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..toml_file import read_toml
+from ..files.toml_file import read_toml
 
 KINDS = ("plant_cs", "plant_me", "controller", "closed_loop")
 COMMON_KEYS = {"kind", "description", "signals", "decimate", "tolerance"}

@@ -5,7 +5,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the non-interactive backend)
 
-from ..owned_folder import OwnedFolder  # noqa: E402
+from ..files.owned_folder import OwnedFolder  # noqa: E402
 
 PLOTTED = 4  # worst failing signals per plot
 # <case>.png: a case's name, its file's stem, is restricted to these characters when the case is read

@@ -10,16 +10,16 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from ..build import BUILD_DIR, SCENARIO_DIR, build_all, build_reference
-from ..controller import build_controller_fmu
-from ..fmu_log import fmu_log
-from ..initial_state import trial_start
-from ..master import Master, TrialFailed
-from ..overrides import apply_overrides
-from ..plant import build_plant_fmu
-from ..reference_file import read_reference
-from ..scenario import load_scenario
-from ..scenario_source import REFERENCE
-from ..ssp import ScenarioError
+from ..fmu.controller import build_controller_fmu
+from ..fmu.plant import build_plant_fmu
+from ..run.fmu_log import fmu_log
+from ..run.master import Master, TrialFailed
+from ..scenario.initial_state import trial_start
+from ..scenario.overrides import apply_overrides
+from ..scenario.scenario import load_scenario
+from ..scenario.scenario_source import REFERENCE
+from ..scenario.ssp import ScenarioError
+from ..task.reference_file import read_reference
 from .cases import CaseError
 
 INSTANCE = "regress"

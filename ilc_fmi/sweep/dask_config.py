@@ -15,7 +15,7 @@ MAX_BYTES, YAML without tags (`yaml.safe_load`), a mapping at most MAX_DEPTH dee
 written out (no alias of a mapping).
 """
 
-from ..toml_file import read_text
+from ..files.toml_file import read_text
 from .spec import SweepError
 
 MAX_BYTES = 1 << 20

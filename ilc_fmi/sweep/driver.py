@@ -26,12 +26,12 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .. import results
-from ..eta import duration_text, time_left
-from ..law_trust import trusted_modules
-from ..owned_folder import OwnedFolder, exact, numbered
-from ..progress import PointsProgress
-from ..state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
+from ..files.owned_folder import OwnedFolder, exact, numbered
+from ..run import results
+from ..run.eta import duration_text, time_left
+from ..run.progress import PointsProgress
+from ..scenario.law_trust import trusted_modules
+from ..scenario.state_schema import SWEEP_TRIAL, summary_problem, sweep_state_problem
 from .execute import engine_for, run_point, unpack_point
 from .plots import PLOTS
 from .table import table_writer

@@ -52,7 +52,7 @@ def run_point(archive, out, overrides, resume=False, ship_back=False, signals=Fa
     to a temporary folder whose files are returned as `files`, {name: bytes}): the summary and the learning
     memories, and the trials' signals with `signals`; `trusted_laws` are the modules of user's laws the sweep's
     user trusts. Returns the point's outcome; never raises for a run that fails (that is the outcome)."""
-    from ..simulate import simulate
+    from ..run.simulate import simulate
 
     started, cpu = time.perf_counter(), time.process_time()
     folder = Path(tempfile.mkdtemp(prefix="ilc-fmi-point-")) if ship_back else Path(out)
@@ -84,7 +84,7 @@ def run_point(archive, out, overrides, resume=False, ship_back=False, signals=Fa
 
 
 def _partial_summary(folder):
-    from ..results import ResultsError, read_summary
+    from ..run.results import ResultsError, read_summary
 
     try:
         return read_summary(folder)
@@ -103,7 +103,7 @@ def unpack_point(files, out, within=None):
     run writes its folder (`results.RunFolder`): what the previous run there wrote is replaced, a user's own
     files stay; summary.json comes last, so a point cut short here is not taken for complete. `within`: the
     sweep's folder, held open (files.Folder), in which `out` is opened without following a link."""
-    from ..results import MANIFEST, RunFolder
+    from ..run.results import MANIFEST, RunFolder
 
     try:
         shipped = json.loads(files.get(MANIFEST, b"{}"))

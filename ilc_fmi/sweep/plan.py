@@ -15,12 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..catalog import parameters_used
-from ..law_trust import check_scenario_law
-from ..overrides import apply_overrides
-from ..scenario import load_scenario
-from ..simulate import _run_digest
-from ..ssp import ScenarioError
+from ..run.simulate import _run_digest
+from ..scenario.catalog import parameters_used
+from ..scenario.law_trust import check_scenario_law
+from ..scenario.overrides import apply_overrides
+from ..scenario.scenario import load_scenario
+from ..scenario.ssp import ScenarioError
 from .spec import SweepError
 
 

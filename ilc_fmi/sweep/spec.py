@@ -27,8 +27,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..ssp import ScenarioError
-from ..toml_file import read_toml
+from ..files.toml_file import read_toml
+from ..scenario.ssp import ScenarioError
 
 MAX_SWEEP_BYTES = 1 << 20
 MAX_POINTS = 100_000

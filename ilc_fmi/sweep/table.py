@@ -4,7 +4,7 @@ Columns: `point` (its folder), `status` (done, diverged, failed, pending), one c
 `trials_run`, `stopped_trial` (the last trial that finished), `final_rms_deg` and `best_rms_deg`
 (RMS over every joint and sample, of the last and of the best trial), `best_trial`, `seconds`,
 `message` (why it failed or looks divergent), `within_floor_from_trial` and `drifting` (the run's
-convergence criteria, `ilc_fmi.analysis.criteria`: from which trial on every trial is within 1.2 times
+convergence criteria, `ilc_fmi.run.criteria`: from which trial on every trial is within 1.2 times
 the floor trial's RMS, and whether the RMS from trial 20 on rises significantly; empty where the run
 has no floor trial or too few trials), then per trial k and joint j `tK_max_deg_jJ` and
 `tK_rms_deg_jJ`, and `tK_rms_deg` over all joints. Empty cells where a point has no such trial.

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..master import Master
-from ..scenario import load_scenario
+from ..run.master import Master
+from ..scenario.scenario import load_scenario
 from .plan import restore_state, scenario_state
 from .spec import SweepError
 
@@ -86,7 +86,7 @@ class Kept:
         return self._scenario
 
     def reference(self, path, n_joints):
-        from ..reference_file import read_reference
+        from ..task.reference_file import read_reference
 
         key = (str(path), n_joints)
         if key not in self._references:
@@ -99,7 +99,7 @@ class Kept:
     def reference_tool_path(self, arm, q_d):
         """The tool path of the last point's reference when this is that reference (a kept one), else anew."""
         if self._tool_d is None or self._tool_d[0] is not q_d or self._tool_d[1] is not arm:
-            from ..simulate import tool_path
+            from ..run.simulate import tool_path
 
             tool = tool_path(arm, q_d)
             tool.flags.writeable = False  # shared by the points
@@ -165,7 +165,7 @@ def warm_up():
     that a new worker does it while the driver still checks the build and plans, not in its first point."""
     import scipy.signal  # noqa: F401
 
-    from .. import simulate  # noqa: F401
+    from ..run import simulate  # noqa: F401
 
 
 def release_all():

@@ -28,8 +28,8 @@ import casadi as ca
 import numpy as np
 
 from ..arm.posture import choose_home
-from ..reference import Ellipse, lowpass_derivative, tool_path
-from ..reference_file import Reference
+from .reference import Ellipse, lowpass_derivative, tool_path
+from .reference_file import Reference
 
 MARGIN_DEG = 10.0  # from each position limit
 VELOCITY_SHARE = 0.5  # of qd_max
