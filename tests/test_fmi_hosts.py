@@ -15,7 +15,7 @@ from shipped_arms import SHIPPED
 
 from ilc_fmi.arm import load_arm
 from ilc_fmi.arm.dynamics import dynamics_functions
-from ilc_fmi.arm.parameters import parameter_vector
+from ilc_fmi.arm.parameters import file_parameter_vector
 
 STOP = 0.5
 INTERVAL = 1e-3
@@ -30,10 +30,10 @@ def plant(request, arm_plant_fmu):
 
 def _table(arm, interface):
     """Torque rows (time, tau[1..n]): the gravity at home, plus M(home) times an acceleration of alternating
-    sign per joint, so that every arm moves about as much. CS: a ramp from 0.5 to 1.5 rad/s2 over 1 s in two
-    rows, which every host samples at the communication points. ME: 0.5 rad/s2 held, because hosts differ in
-    how they feed a changing input to the integrator."""
-    functions, p = dynamics_functions(arm), parameter_vector(arm)
+    sign per joint, so that every arm moves about as much (M with the armature the FMU starts with). CS: a
+    ramp from 0.5 to 1.5 rad/s2 over 1 s in two rows, which every host samples at the communication points.
+    ME: 0.5 rad/s2 held, because hosts differ in how they feed a changing input to the integrator."""
+    functions, p = dynamics_functions(arm), file_parameter_vector(arm)
     gravity = np.array(functions["generalized_gravity"](arm.home, p)).ravel()
     mass = np.array(functions["crba"](arm.home, p))
     signs = np.where(np.arange(arm.n) % 2 == 0, 1.0, -1.0)
