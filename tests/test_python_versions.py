@@ -51,7 +51,8 @@ def test_the_toml_readers_fall_back_to_tomli_when_tomllib_is_missing(tmp_path):
             import tomllib as tomli
             sys.modules["tomli"] = tomli
         sys.modules["tomllib"] = None
-        from ilc_fmi import scenario_source, toml_file
+        from ilc_fmi.files import toml_file
+        from ilc_fmi.scenario import scenario_source
         from ilc_fmi.locations import SCENARIO_DIR
         assert toml_file.tomllib is tomli
         print(scenario_source.read_source(SCENARIO_DIR / "ellipse.toml")["name"])
