@@ -54,24 +54,28 @@ def native_controller_fmu(build_dir, controller_reference) -> Path:
 
 @pytest.fixture(scope="session")
 def plant_fmu(build_dir) -> Path:
-    """iiwa14.fmu, built (or taken from the cache) once per session."""
+    """iiwa14.fmu as `ilc-fmi arm fmu` makes it (q0 at home), built (or taken from the cache) once per session,
+    in alone/: the build folder's own iiwa14.fmu, which a test's `simulate --build-dir` remakes, starts on its
+    reference instead."""
     from ilc_fmi.fmu.plant import build_plant_fmu
 
-    return build_plant_fmu(build_dir)
+    return build_plant_fmu(build_dir / "alone")
 
 
 @pytest.fixture(scope="session")
 def plant_fmu3(build_dir) -> Path:
-    """iiwa14_fmi3.fmu, the FMI 3.0 edition, built (or taken from the cache) once per session."""
+    """iiwa14_fmi3.fmu, the FMI 3.0 edition, built (or taken from the cache) once per session, in alone/ as
+    plant_fmu."""
     from ilc_fmi.fmu.plant import build_plant_fmu
 
-    return build_plant_fmu(build_dir, fmi_version="3.0")
+    return build_plant_fmu(build_dir / "alone", fmi_version="3.0")
 
 
 @pytest.fixture(scope="session")
 def arm_plant_fmu(build_dir):
     """Factory: the plant FMU of a shipped arm by name, `arm_plant_fmu(name, fmi_version)`, built once per session
-    in the arm's folder of the build (the iiwa's: the build folder itself), its libraries from the build cache."""
+    in alone/ of the arm's folder of the build (as `ilc-fmi arm fmu`: q0 at home), its libraries from the build
+    cache."""
     from ilc_fmi.arm import load_arm
     from ilc_fmi.build import arm_build_dir
     from ilc_fmi.fmu.plant import build_plant_fmu
@@ -81,8 +85,8 @@ def arm_plant_fmu(build_dir):
     def make(name, fmi_version="2.0"):
         if (name, fmi_version) not in built:
             arm = load_arm(name)
-            built[name, fmi_version] = build_plant_fmu(arm_build_dir(build_dir, arm), fmi_version=fmi_version,
-                                                       arm=arm, progress=lambda message: None)
+            built[name, fmi_version] = build_plant_fmu(arm_build_dir(build_dir, arm) / "alone",
+                                                       fmi_version=fmi_version, arm=arm, progress=lambda message: None)
         return built[name, fmi_version]
 
     return make
