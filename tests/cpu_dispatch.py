@@ -22,9 +22,14 @@ except ImportError:  # numpy < 2
     from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
 
 
+def _running():
+    """The dispatch targets this CPU runs, narrowest first."""
+    return [target for target in __cpu_dispatch__ if __cpu_features__.get(target)]
+
+
 def baseline_only():
     """The NPY_DISABLE_CPU_FEATURES value that leaves numpy on its baseline; "" if this CPU has no target."""
-    return " ".join(target for target in __cpu_dispatch__ if __cpu_features__.get(target))
+    return " ".join(_running())
 
 
 BASELINE_BLAS = {"x86_64": "Prescott", "AMD64": "Prescott", "aarch64": "ARMV8", "arm64": "ARMV8"}
@@ -42,7 +47,7 @@ def baseline_environment():
 
 def widest_target():
     """The last (widest) dispatch target this CPU runs, or "baseline": what names a machine class."""
-    running = [target for target in __cpu_dispatch__ if __cpu_features__.get(target)]
+    running = _running()
     return running[-1] if running else "baseline"
 
 

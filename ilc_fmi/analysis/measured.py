@@ -10,7 +10,6 @@ nonlinearity that the pulses would stir differently in every trial, so it is swi
 the native one, on a shared 2-core machine).
 """
 
-import os
 import tempfile
 from pathlib import Path
 
@@ -53,8 +52,5 @@ def measured_responses(scenario, reference, reference_path, pulses, echo=lambda 
                 update, fb = _run(master, reference, reference_path, work / "pulses.npy", work / "next.npy", start)
                 out.append((update - base_update, base_fb - fb))
         except TrialFailed as err:  # the controller names its memories: not the private folder they are in
-            message = err.message
-            for folder in {work, work.resolve()}:
-                message = message.replace(f"{folder}{os.sep}", "the identification's ")
-            raise TrialFailed(err.trial, err.time, message) from None
+            raise err.naming(work, "the identification's ") from None
     return out

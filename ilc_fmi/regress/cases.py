@@ -52,7 +52,7 @@ KIND_KEYS = {
 PROFILE_KEYS = {"constant", "steps", "amplitude", "frequency", "phase_deg"}
 TOLERANCE_KEYS = ("abs", "rel", "time")
 MAX_CASE_BYTES = 1 << 20
-CASE_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]*"  # report.PLOT_NAME's stem
+CASE_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]*"  # a case's name, its file's stem: it names its reference and its plot
 
 
 class CaseError(ValueError):

@@ -6,10 +6,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the non-interactive backend)
 
 from ..files.owned_folder import OwnedFolder  # noqa: E402
+from .cases import CASE_NAME  # noqa: E402
 
 PLOTTED = 4  # worst failing signals per plot
-# <case>.png: a case's name, its file's stem, is restricted to these characters when the case is read
-PLOT_NAME = r"[A-Za-z0-9_][A-Za-z0-9_.-]*\.png"
+PLOT_NAME = CASE_NAME + r"\.png"  # <case>.png
 
 
 class ReportFolder(OwnedFolder):

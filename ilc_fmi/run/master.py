@@ -16,7 +16,9 @@ from those values, so a step costs two fmi2DoStep, two fmi2GetReal and two fmi2S
 The hot loop calls the FMUs' C functions directly, without fmpy's Python wrapper around each call.
 """
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -32,6 +34,14 @@ class TrialFailed(Exception):
     def __init__(self, trial, time, message):
         super().__init__(f"trial {trial} stopped at t = {time:.4f} s: {message}")
         self.trial, self.time, self.message = trial, time, message
+
+    def naming(self, folder, shown):
+        """This failure with the paths inside `folder` (a private one the FMUs were handed) shown as `shown`
+        + their name, so that no message names a private temporary folder."""
+        message = self.message
+        for form in {Path(folder), Path(folder).resolve()}:
+            message = message.replace(f"{form}{os.sep}", shown)
+        return TrialFailed(self.trial, self.time, message)
 
 
 class InstantiationFailed(ScenarioError):

@@ -240,10 +240,7 @@ class _Memories:
     def public(self, err):
         """The TrialFailed `err` with the memories' private folder, which the controller names, replaced by the
         results folder they are kept in."""
-        message = err.message
-        for folder in {self.staged, self.staged.resolve()}:
-            message = message.replace(f"{folder}{os.sep}", f"{self.folder.out}{os.sep}")
-        return TrialFailed(err.trial, err.time, message)
+        return err.naming(self.staged, f"{self.folder.out}{os.sep}")
 
     def keep(self, trial):
         """The memory the controller wrote for `trial` into the results folder; the one before it is let go."""
