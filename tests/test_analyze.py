@@ -82,7 +82,8 @@ def test_the_jittered_delay_never_grows_by_more_than_a_step_and_stays_in_its_ran
     assert np.array_equal(command_delays(1, 1, 50, 3, 0)[3:], np.full(47, 3))
 
 
-def test_a_bad_set_is_one_line(full_build, tmp_path, capsys):
+def test_a_bad_set_is_one_line(full_build, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # analyze takes results/<scenario> of the current folder: not the checkout's
     archive = shutil.copy(full_build["archive"]["ellipse"], tmp_path)  # no source beside it: run as it is
     assert main(["analyze", str(archive), "--set", "controller.gamma=fast"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
@@ -97,7 +98,8 @@ def test_the_model_route_gives_the_same_numbers_every_time(full_build):
     assert figures[0] == figures[1]
 
 
-def test_the_model_route_refuses_a_law_it_does_not_know(full_build, tmp_path, capsys):
+def test_the_model_route_refuses_a_law_it_does_not_know(full_build, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # as above
     archive = shutil.copy(full_build["archive"]["ideal"], tmp_path)
     assert main(["analyze", str(archive), "--route", "model", "--set", "controller.law=mylaws:Mine"]) == 1
     err = capsys.readouterr().err.strip().splitlines()

@@ -112,7 +112,9 @@ def test_the_cli_prints_the_set_as_json_and_exits_0(make_short_archive, tmp_path
     (["--route", "measured"], "--robust runs the model route"),
     (["--set", "plant.input_delay=99"], "input_delay"),
 ])
-def test_the_cli_refuses_what_the_set_cannot_do_in_one_line(make_short_archive, capsys, argv, message):
+def test_the_cli_refuses_what_the_set_cannot_do_in_one_line(make_short_archive, capsys, argv, message, tmp_path,
+                                                            monkeypatch):
+    monkeypatch.chdir(tmp_path)  # analyze takes results/<scenario> of the current folder: not the checkout's
     assert main(["analyze", str(make_short_archive()), "--robust", "--json", *argv]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("ilc-fmi: error: ") and message in err
